@@ -1,0 +1,95 @@
+"""What every monitor shares: the symptom it reports and how it treats bad telemetry.
+
+A monitor watches telemetry for one *symptom*, a significant difference between what the robot
+does and what the nominal situation would show (section 2 of the paper). The supervisor runs the
+monitors only while the robot follows its path (FP), and resets them when FP resumes after a
+recovery action, so each monitor's windows cover one stretch of navigation.
+
+Bad telemetry never makes a monitor fire and never crashes it. :meth:`Monitor.check` drops, and
+counts in :attr:`Monitor.ignored`, a sample with a non-finite number in a field the monitor
+reads (``nan``), one with the same time as the last accepted one (``duplicate``) and one older
+than it (``out_of_order``). A sample more than ``max_gap`` seconds after the last accepted one is
+kept but restarts the monitor's windows, counted as ``gap``: a monitor never reasons across a hole
+in the data.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections import Counter
+from dataclasses import dataclass, field
+
+from vigia.supervisor.telemetry import Telemetry
+
+#: Telemetry more than this many seconds apart is a hole in the data (10 missed samples at 10 Hz).
+DEFAULT_MAX_GAP = 1.0
+
+
+@dataclass(frozen=True)
+class Symptom:
+    """A monitor's firing: which monitor, when, why in words, and the numbers behind the words."""
+
+    monitor: str
+    component: str
+    t: float
+    why: str
+    numbers: dict[str, float] = field(default_factory=dict)
+
+    def as_json(self) -> dict[str, object]:
+        return {"monitor": self.monitor, "component": self.component, "t": round(self.t, 4),
+                "why": self.why, "numbers": {k: round(v, 4) for k, v in self.numbers.items()}}
+
+
+class Monitor(ABC):
+    """A symptom detector; subclasses implement :meth:`_reset` and :meth:`_check`."""
+
+    #: The name a config uses for this kind of monitor.
+    kind: str
+    #: The observation component (Table 3 of the paper) its firing reports, unless configured.
+    default_component: str
+    #: The telemetry fields it reads; a sample with a non-finite one is ignored.
+    fields: tuple[str, ...] = ("t", "x", "y", "theta")
+
+    def __init__(self, *, component: str | None = None, max_gap: float = DEFAULT_MAX_GAP) -> None:
+        if max_gap <= 0:
+            raise ValueError(f"max_gap must be positive, got {max_gap}")
+        self.name = self.kind
+        self.component = component or self.default_component
+        self.max_gap = max_gap
+        self.ignored: Counter[str] = Counter()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the past: called at the start of a run and whenever FP resumes."""
+        self._last_t: float | None = None
+        self._reset()
+
+    def check(self, sample: Telemetry) -> Symptom | None:
+        """Read one sample; the symptom if the monitored condition holds now, else ``None``."""
+        if not sample.is_finite(self.fields):
+            self.ignored["nan"] += 1
+            return None
+        if self._last_t is not None:
+            if sample.t == self._last_t:
+                self.ignored["duplicate"] += 1
+                return None
+            if sample.t < self._last_t:
+                self.ignored["out_of_order"] += 1
+                return None
+            if sample.t - self._last_t > self.max_gap:
+                self.ignored["gap"] += 1
+                self._reset()
+        self._last_t = sample.t
+        return self._check(sample)
+
+    def symptom(self, sample: Telemetry, why: str, **numbers: float) -> Symptom:
+        return Symptom(self.name, self.component, sample.t, why,
+                       {k: float(v) for k, v in numbers.items()})
+
+    @abstractmethod
+    def _reset(self) -> None:
+        """Clear the monitor's windows."""
+
+    @abstractmethod
+    def _check(self, sample: Telemetry) -> Symptom | None:
+        """Judge one good sample, later than every one before it since the last reset."""

@@ -1,0 +1,126 @@
+"""The record of a supervised run: one :class:`StepRecord` per POMDP step, sent to sinks.
+
+A sink receives, in order, :meth:`Sink.begin` with the run's header, :meth:`Sink.step` after each
+POMDP step, and :meth:`Sink.end` with the run's summary. :class:`JsonlTrace` writes the JSON-lines
+trace (one object a line, ``"kind"`` one of ``run``, ``step``, ``end``), flushed after every line so
+that a crash loses nothing already decided; the bag recorder (:mod:`vigia.ros`) and figures are
+other sinks.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol, TextIO
+
+from vigia.monitors.base import Symptom
+from vigia.supervisor.telemetry import Telemetry
+
+
+@dataclass(frozen=True, eq=False)
+class StepRecord:
+    """One POMDP step: the action that ran, what was observed, the belief after it, and the
+    next action with the decisor's reason.
+
+    ``samples`` (the telemetry received during the step) is for sinks that republish it; the JSON
+    trace keeps only the last sample's summary and the count.
+    """
+
+    index: int
+    t_start: float
+    t_end: float
+    action: str
+    #: ``outcome`` (the action reported), ``period`` (an FP step's end), ``timeout``, ``finished``.
+    ended_by: str
+    outcome: frozenset[str]
+    outcome_note: str
+    symptoms: tuple[Symptom, ...]
+    #: The joint observation's name in the model (``none``, ``EPM``, ``EPS_EPM``, ``BO`` ...).
+    observation: str
+    #: The most probable states, best first, with their probabilities.
+    top_states: tuple[tuple[str, float], ...]
+    #: ``P(component is true)`` for each state component.
+    marginals: dict[str, float]
+    next_action: str
+    reason: str
+    #: What went wrong and how it was handled: a monitor disabled, an impossible observation.
+    events: tuple[str, ...] = ()
+    samples: tuple[Telemetry, ...] = field(default=(), repr=False)
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "kind": "step",
+            "index": self.index,
+            "t_start": round(self.t_start, 4),
+            "t_end": round(self.t_end, 4),
+            "action": self.action,
+            "ended_by": self.ended_by,
+            "outcome": sorted(self.outcome),
+            "outcome_note": self.outcome_note,
+            "symptoms": [s.as_json() for s in self.symptoms],
+            "observation": self.observation,
+            "top_states": [[name, round(p, 6)] for name, p in self.top_states],
+            "marginals": {k: round(p, 6) for k, p in self.marginals.items()},
+            "next_action": self.next_action,
+            "reason": self.reason,
+            "events": list(self.events),
+            "telemetry": {
+                "samples": len(self.samples),
+                "last": self.samples[-1].summary() if self.samples else None,
+            },
+        }
+
+
+class Sink(Protocol):
+    """A consumer of a run's records (trace file, bag recorder, live figure)."""
+
+    def begin(self, header: dict[str, object]) -> None:
+        """Called once before the first step, with the run's settings and first decision."""
+        ...
+
+    def step(self, record: StepRecord) -> None:
+        """Called after every POMDP step."""
+        ...
+
+    def end(self, summary: dict[str, object]) -> None:
+        """Called once when the run stops, for whatever reason; release resources here."""
+        ...
+
+
+class JsonlTrace:
+    """Writes the run as JSON lines to ``path`` (or an open text stream), flushed every line."""
+
+    def __init__(self, target: str | Path | TextIO) -> None:
+        if isinstance(target, str | Path):
+            Path(target).parent.mkdir(parents=True, exist_ok=True)
+            self._stream: TextIO = open(target, "w", encoding="utf-8")  # noqa: SIM115
+            self._owned = True
+        else:
+            self._stream, self._owned = target, False
+
+    def _write(self, obj: dict[str, object]) -> None:
+        self._stream.write(json.dumps(obj, allow_nan=False) + "\n")
+        self._stream.flush()
+
+    def begin(self, header: dict[str, object]) -> None:
+        self._write({"kind": "run", **header})
+
+    def step(self, record: StepRecord) -> None:
+        self._write(record.as_json())
+
+    def end(self, summary: dict[str, object]) -> None:
+        self._write({"kind": "end", **summary})
+        if self._owned:
+            self._stream.close()
+
+
+def read_trace(path: str | Path) -> list[dict[str, object]]:
+    """The records of a JSON-lines trace, in order (a last line cut by a crash is left out)."""
+    records = []
+    for line in Path(path).read_text(encoding="utf-8").splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            break
+    return records
