@@ -1,1 +1,10 @@
-"""vigia.belief."""
+"""Belief updates: the exact update of the paper's eq. 6, for one belief or a batch."""
+
+from vigia.belief.exact import (
+    BeliefUpdater,
+    ImpossibleObservationWarning,
+    OnImpossible,
+    describe_belief,
+)
+
+__all__ = ["BeliefUpdater", "ImpossibleObservationWarning", "OnImpossible", "describe_belief"]

@@ -1,0 +1,208 @@
+"""The exact belief update of the paper's eq. 6, for one belief and for a batch of beliefs.
+
+``b'(s') = O(z|a,s') sum_s T(s'|s,a) b(s) / Pr(z | b, a)``. The updater precomputes, per action
+``a`` and observation ``z`` that ``a`` can produce at all, the matrix ``T[a] * O[a][:, z]``
+(dense, or CSR for sparse models), so one update is a matrix-vector product and a normalization.
+A batch is grouped by ``(a, z)``: on the robot model most pairs are impossible (only FP observes
+the monitors, GO observes BO, NP observes ALT), so a batch has few groups.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+
+from vigia.errors import ImpossibleObservationError, VigiaError
+from vigia.model import POMDP, Matrix
+
+OnImpossible = Literal["raise", "predict"]
+
+
+class ImpossibleObservationWarning(UserWarning):
+    """An observation of probability zero met with ``on_impossible="predict"``: the belief was
+    replaced by the prediction ``b T[a]``, ignoring the observation."""
+
+
+def describe_belief(model: POMDP, belief: np.ndarray, top: int = 3) -> str:
+    """The ``top`` most likely states with their probabilities, e.g. ``RT_PP 0.62, PP 0.30``."""
+    order = np.argsort(-belief, kind="stable")[:top]
+    return ", ".join(f"{model.states[s]} {belief[s]:.3g}" for s in order if belief[s] > 0)
+
+
+class BeliefUpdater:
+    """Exact Bayesian belief updates (eq. 6) for a tabular :class:`~vigia.model.POMDP`.
+
+    ``on_impossible`` says what an observation of probability zero under the belief does:
+    ``"raise"`` raises :class:`~vigia.errors.ImpossibleObservationError` naming the belief, the
+    action and the observation; ``"predict"`` returns the predicted belief ``b T[a]`` and warns
+    with :class:`ImpossibleObservationWarning`. Actions and observations are indices or names.
+    Beliefs are float64 arrays of shape ``(S,)`` (or ``(B, S)``) that sum to 1.
+    """
+
+    def __init__(self, model: POMDP, *, on_impossible: OnImpossible = "raise") -> None:
+        if on_impossible not in ("raise", "predict"):
+            raise VigiaError(
+                f"on_impossible must be 'raise' or 'predict', not {on_impossible!r}"
+            )
+        self.model = model
+        self.on_impossible: OnImpossible = on_impossible
+        self.num_states = model.num_states
+        self.num_observations = model.num_observations
+        # joint[a][z] = T[a] * O[a][:, z] as a (S, S) matrix, None where z never follows a.
+        self._joint: list[list[Matrix | None]] = [
+            self._joint_matrices(model.T[a], model.O[a]) for a in range(model.num_actions)
+        ]
+        # Sparse models multiply from the left by the transpose, which CSR does fastest.
+        self._sparse = model.is_sparse
+        if self._sparse:
+            self._joint = [[None if m is None else sp.csr_array(m.T) for m in row]
+                           for row in self._joint]
+            self._transition = [sp.csr_array(sp.csr_array(t).T) for t in model.T]
+        else:
+            self._transition = [model.dense_T(a) for a in range(model.num_actions)]
+
+    @staticmethod
+    def _joint_matrices(T: Matrix, O: Matrix) -> list[Matrix | None]:
+        if sp.issparse(T) or sp.issparse(O):
+            Tc = sp.csc_array(T)
+            Od = sp.csc_array(O)
+            found: list[Matrix | None] = []
+            for z in range(O.shape[1]):
+                column = Od[:, [z]].toarray().ravel()
+                found.append(None if not column.any()
+                             else sp.csr_array(Tc @ sp.diags_array(column)))
+            return found
+        return [np.ascontiguousarray(T * O[:, z]) if O[:, z].any() else None
+                for z in range(O.shape[1])]
+
+    # -- indices ---------------------------------------------------------------------------
+
+    def _action(self, action: int | str) -> int:
+        if isinstance(action, str):
+            return self.model.action_index(action)
+        a = int(action)
+        if not 0 <= a < self.model.num_actions:
+            raise VigiaError(f"action index {a} is outside 0..{self.model.num_actions - 1}")
+        return a
+
+    def _observation(self, observation: int | str) -> int:
+        if isinstance(observation, str):
+            return self.model.observation_index(observation)
+        z = int(observation)
+        if not 0 <= z < self.num_observations:
+            raise VigiaError(
+                f"observation index {z} is outside 0..{self.num_observations - 1}"
+            )
+        return z
+
+    def _check_shape(self, beliefs: np.ndarray, ndim: int) -> None:
+        if beliefs.ndim != ndim or beliefs.shape[-1] != self.num_states:
+            want = "(S,)" if ndim == 1 else "(B, S)"
+            raise VigiaError(
+                f"belief has shape {beliefs.shape}, expected {want} with S={self.num_states}"
+            )
+
+    # -- one belief ------------------------------------------------------------------------
+
+    def predict(self, belief: np.ndarray, action: int | str) -> np.ndarray:
+        """``b T[a]``: the distribution of the next state before the observation."""
+        a = self._action(action)
+        self._check_shape(belief, 1)
+        if self._sparse:
+            return self._transition[a] @ belief
+        return belief @ self._transition[a]
+
+    def predict_batch(self, beliefs: np.ndarray, action: int | str) -> np.ndarray:
+        """``beliefs T[a]`` for beliefs ``(B, S)`` and one action: the predicted beliefs."""
+        a = self._action(action)
+        self._check_shape(beliefs, 2)
+        if self._sparse:
+            return np.asarray((self._transition[a] @ beliefs.T).T)
+        return beliefs @ self._transition[a]
+
+    def observation_probabilities(self, belief: np.ndarray, action: int | str) -> np.ndarray:
+        """``Pr(z | b, a)`` for every observation, shape ``(Z,)``."""
+        a = self._action(action)
+        predicted = self.predict(belief, a)
+        O = self.model.O[a]
+        return np.asarray(O.T @ predicted) if sp.issparse(O) else predicted @ O
+
+    def update(self, belief: np.ndarray, action: int | str, observation: int | str
+               ) -> np.ndarray:
+        """The posterior belief after doing ``action`` in ``belief`` and observing
+        ``observation`` (eq. 6); a new array."""
+        a, z = self._action(action), self._observation(observation)
+        self._check_shape(belief, 1)
+        m = self._joint[a][z]
+        if m is not None:
+            u = m @ belief if self._sparse else belief @ m
+            total = u.sum()
+            if total > 0.0:
+                u /= total
+                return u
+            if not np.isfinite(total):
+                raise VigiaError("belief has non-finite entries: " + repr(belief[:8]))
+        return self._impossible(belief, a, z)
+
+    def _impossible(self, belief: np.ndarray, a: int, z: int) -> np.ndarray:
+        model = self.model
+        what = (f"observation {model.observations[z]!r} has probability 0 after action "
+                f"{model.actions[a]!r} from the belief [{describe_belief(model, belief)}]")
+        if self.on_impossible == "raise":
+            raise ImpossibleObservationError(
+                f"{model.source}: {what}; the model says it cannot happen: check the observation "
+                "source and the model's observation probabilities, or update with "
+                "on_impossible='predict' to keep the predicted belief"
+            )
+        warnings.warn(f"{what}; keeping the predicted belief", ImpossibleObservationWarning,
+                      stacklevel=3)
+        return self.predict(belief, a)
+
+    # -- a batch ---------------------------------------------------------------------------
+
+    def update_batch(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray
+                     ) -> np.ndarray:
+        """Posterior beliefs ``(B, S)`` for beliefs ``(B, S)``, actions ``(B,)`` and
+        observations ``(B,)`` (indices); row ``i`` equals ``update(beliefs[i], ...)``."""
+        self._check_shape(beliefs, 2)
+        actions = np.asarray(actions, dtype=np.int64)
+        observations = np.asarray(observations, dtype=np.int64)
+        B = beliefs.shape[0]
+        if actions.shape != (B,) or observations.shape != (B,):
+            raise VigiaError(f"{B} beliefs need {B} actions and {B} observations, got "
+                             f"shapes {actions.shape} and {observations.shape}")
+        A, Z = self.model.num_actions, self.num_observations
+        if B and (actions.min() < 0 or actions.max() >= A or observations.min() < 0
+                  or observations.max() >= Z):
+            raise VigiaError(f"actions must lie in 0..{A - 1} and observations in 0..{Z - 1}")
+        out = np.empty_like(beliefs, dtype=np.float64)
+        impossible = np.zeros(B, dtype=bool)
+        keys = actions * Z + observations
+        order = np.argsort(keys, kind="stable")
+        sorted_keys = keys[order]
+        starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
+        for start, stop in zip(starts, np.r_[starts[1:], B], strict=True):
+            rows = order[start:stop]
+            a, z = divmod(int(sorted_keys[start]), Z)
+            m = self._joint[a][z]
+            if m is None:
+                impossible[rows] = True
+            elif self._sparse:
+                out[rows] = (m @ beliefs[rows].T).T
+            else:
+                out[rows] = beliefs[rows] @ m
+        totals = out.sum(axis=1)
+        if not np.all(np.isfinite(totals)):
+            bad = int(np.flatnonzero(~np.isfinite(totals))[0])
+            raise VigiaError(f"belief {bad} of the batch has non-finite entries")
+        impossible |= ~(totals > 0.0)
+        if impossible.any():
+            totals[impossible] = 1.0
+            out[impossible] = 0.0
+        out /= totals[:, None]
+        for i in np.flatnonzero(impossible):
+            out[i] = self._impossible(beliefs[i], int(actions[i]), int(observations[i]))
+        return out

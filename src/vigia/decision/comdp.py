@@ -1,0 +1,111 @@
+"""Decisors over the COMDP policy (paper section 5.2, after Cassandra 1998): OMNI, MLS, AV, QMDP.
+
+Each reads a :class:`~vigia.solvers.mdp.MDPSolution` of the model: MLS acts by the COMDP policy
+in the most likely state (eq. 7); AV and QMDP both score each action by a belief-weighted sum
+``P_a(b) = sum_s b(s) W[s, a]`` and take the best, with ``W`` the policy's votes ``d(pi(s), a)``
+for AV (eq. 8-10) and the action values ``Q(a, s)`` for QMDP (eq. 11); OMNI acts by the policy
+in the true state, which only a simulator knows. Ties go to the lowest index.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from vigia.decision.base import Decision, Decisor, first_best
+from vigia.errors import ConfigError
+from vigia.model import POMDP
+
+if TYPE_CHECKING:
+    from vigia.solvers.mdp import MDPSolution
+
+
+def policy_votes(policy: np.ndarray, num_actions: int) -> np.ndarray:
+    """The ``(S, A)`` matrix ``d(pi(s), a)`` of eq. 9: 1 where the policy picks ``a`` in ``s``."""
+    votes = np.zeros((policy.shape[0], num_actions))
+    votes[np.arange(policy.shape[0]), policy] = 1.0
+    return votes
+
+
+class Omniscient(Decisor):
+    """The COMDP policy applied to the true state: the upper bound the paper compares with."""
+
+    name = "OMNI"
+
+    def __init__(self, model: POMDP, mdp: MDPSolution) -> None:
+        self.model, self.policy = model, mdp.policy
+
+    @staticmethod
+    def _missing() -> ConfigError:
+        return ConfigError("OMNI sees the true state, which only a simulator knows: pass "
+                           "true_state (or use another strategy on a robot)")
+
+    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+        if true_state is None:
+            raise self._missing()
+        a = int(self.policy[true_state])
+        return Decision(a, self.name,
+                        f"true state {self.model.states[true_state]}: COMDP policy "
+                        f"{self.model.actions[a]}",
+                        {"true_state": self.model.states[true_state]})
+
+    def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
+                     ) -> np.ndarray:
+        if true_states is None:
+            raise self._missing()
+        return self.policy[np.asarray(true_states, dtype=np.int64)]
+
+
+class MostLikelyState(Decisor):
+    """MLS (eq. 7): the COMDP action of the most likely state (ties: the lowest state index)."""
+
+    name = "MLS"
+
+    def __init__(self, model: POMDP, mdp: MDPSolution) -> None:
+        self.model, self.policy = model, mdp.policy
+
+    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+        s = int(first_best(belief))
+        a = int(self.policy[s])
+        state = self.model.states[s]
+        return Decision(a, self.name,
+                        f"most likely state {state} (p={belief[s]:.3g}): COMDP policy "
+                        f"{self.model.actions[a]}",
+                        {"state": state, "probability": float(belief[s])})
+
+    def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
+                     ) -> np.ndarray:
+        return self.policy[first_best(beliefs, axis=1)]
+
+
+class BeliefWeightedScore(Decisor):
+    """The best action by ``P_a(b) = sum_s b(s) W[s, a]``: AV with ``W`` the policy's votes,
+    QMDP with ``W`` the COMDP action values. ``label`` names the scores in the reason."""
+
+    def __init__(self, name: str, model: POMDP, weights: np.ndarray, label: str) -> None:
+        self.name, self.model, self.label = name, model, label
+        self.weights = np.ascontiguousarray(weights, dtype=np.float64)
+
+    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+        scores = belief @ self.weights
+        a = int(first_best(scores))
+        return Decision(a, self.name,
+                        f"highest {self.label} {scores[a]:.4g} for {self.model.actions[a]}",
+                        {self.label: dict(zip(self.model.actions, scores.tolist(),
+                                              strict=True))})
+
+    def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
+                     ) -> np.ndarray:
+        return first_best(beliefs @ self.weights, axis=1)
+
+
+def action_voting(model: POMDP, mdp: MDPSolution) -> BeliefWeightedScore:
+    """AV (eq. 8-10): each state votes, with its probability, for its COMDP action."""
+    return BeliefWeightedScore("AV", model, policy_votes(mdp.policy, model.num_actions),
+                               "votes")
+
+
+def qmdp(model: POMDP, mdp: MDPSolution) -> BeliefWeightedScore:
+    """QMDP (eq. 11): the action of highest expected COMDP action value."""
+    return BeliefWeightedScore("QMDP", model, mdp.Q.T, "q")

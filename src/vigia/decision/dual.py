@@ -1,0 +1,106 @@
+"""The dual-mode strategies D-X and A-X (Cassandra 1998, dual-mode control; paper section 5.2).
+
+While the belief is certain enough, act by the strategy X (MLS, AV or QMDP); when it is not,
+act to gain information: take the action whose expected posterior entropy
+``sum_z Pr(z|b,a) H(b_z^a)`` is lowest. D-X measures the entropy of the state distribution
+``b``; A-X measures the entropy of the action distribution ``P_a(b) = sum_s b(s) d(pi(s), a)``
+(the COMDP policy's votes, eq. 8), which ignores uncertainty that does not change the action.
+
+Entropies are normalized, ``H(p) / log n`` with ``n`` the number of states (D-X) or actions
+(A-X), so the threshold ``K`` lies in ``[0, 1]``: entropy at or below ``K`` acts by X, above it
+reduces entropy. Ties go to the lowest action index.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from scipy.special import xlogy
+
+from vigia.belief import BeliefUpdater
+from vigia.decision.base import Decision, Decisor, first_best
+from vigia.decision.comdp import policy_votes
+from vigia.errors import ConfigError
+from vigia.model import POMDP
+
+EntropyOf = Literal["state", "action"]
+
+
+def _negative_plogp(p: np.ndarray) -> np.ndarray:
+    """``-sum p log p`` over the last axis, for unnormalized rows too (0 log 0 = 0)."""
+    return -xlogy(p, p).sum(axis=-1)
+
+
+class DualMode(Decisor):
+    """D-X (``entropy_of="state"``) or A-X (``entropy_of="action"``) around the decisor X."""
+
+    def __init__(self, model: POMDP, base: Decisor, policy: np.ndarray, threshold: float,
+                 entropy_of: EntropyOf) -> None:
+        if not 0.0 <= threshold <= 1.0:
+            raise ConfigError(f"the entropy threshold K of {entropy_of[0].upper()}-{base.name} "
+                              f"must lie in [0, 1] (entropy normalized by log n), not "
+                              f"{threshold!r}")
+        self.name = f"{'D' if entropy_of == 'state' else 'A'}-{base.name}"
+        self.model, self.base, self.threshold = model, base, float(threshold)
+        self.entropy_of: EntropyOf = entropy_of
+        self.updater = BeliefUpdater(model)
+        # The distribution whose entropy counts, as a linear map of the belief (None: itself).
+        self._project = (None if entropy_of == "state"
+                         else policy_votes(policy, model.num_actions))
+        size = model.num_states if entropy_of == "state" else model.num_actions
+        self._scale = float(np.log(size)) if size > 1 else 1.0
+        self._columns = []
+        for a in range(model.num_actions):
+            O = model.dense_O(a)
+            possible = np.flatnonzero(O.any(axis=0))
+            self._columns.append(np.ascontiguousarray(O[:, possible].T))
+
+    def _distribution(self, beliefs: np.ndarray) -> np.ndarray:
+        return beliefs if self._project is None else beliefs @ self._project
+
+    def entropy(self, beliefs: np.ndarray) -> np.ndarray:
+        """The normalized entropy of each belief's state (D-X) or action (A-X) distribution."""
+        return _negative_plogp(self._distribution(beliefs)) / self._scale
+
+    def expected_entropy(self, beliefs: np.ndarray) -> np.ndarray:
+        """``(B, A)``: ``sum_z Pr(z|b,a) H(b_z^a)`` (normalized), skipping impossible ``z``."""
+        beliefs = np.atleast_2d(beliefs)
+        found = np.zeros((beliefs.shape[0], self.model.num_actions))
+        for a, columns in enumerate(self._columns):
+            predicted = self.updater.predict_batch(beliefs, a)
+            for column in columns:
+                joint = predicted * column
+                # sum_z p_z H(u_z / p_z) = sum_z (H(u_z) + p_z log p_z), u_z unnormalized.
+                p = joint.sum(axis=1)
+                found[:, a] += _negative_plogp(self._distribution(joint)) + xlogy(p, p)
+        return found / self._scale
+
+    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+        h = float(self.entropy(belief))
+        if h <= self.threshold:
+            inner = self.base.decide(belief, true_state)
+            return Decision(inner.action, self.name,
+                            f"{self.entropy_of} entropy {h:.3f} <= K={self.threshold:g}: "
+                            f"{inner.reason}",
+                            {"entropy": h, "threshold": self.threshold, **inner.numbers})
+        expected = self.expected_entropy(belief)[0]
+        a = int(first_best(-expected))
+        return Decision(a, self.name,
+                        f"{self.entropy_of} entropy {h:.3f} > K={self.threshold:g}: "
+                        f"{self.model.actions[a]} leaves the least expected entropy "
+                        f"({expected[a]:.3f})",
+                        {"entropy": h, "threshold": self.threshold,
+                         "expected_entropy": dict(zip(self.model.actions, expected.tolist(),
+                                                      strict=True))})
+
+    def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
+                     ) -> np.ndarray:
+        certain = self.entropy(beliefs) <= self.threshold
+        actions = np.empty(beliefs.shape[0], dtype=np.int64)
+        if certain.any():
+            states = None if true_states is None else np.asarray(true_states)[certain]
+            actions[certain] = self.base.decide_batch(beliefs[certain], states)
+        if not certain.all():
+            actions[~certain] = first_best(-self.expected_entropy(beliefs[~certain]), axis=1)
+        return actions

@@ -1,0 +1,142 @@
+import warnings
+
+import numpy as np
+import pytest
+
+from vigia.belief import BeliefUpdater, ImpossibleObservationWarning
+from vigia.errors import ImpossibleObservationError, UnknownNameError, VigiaError
+from vigia.model import POMDP, RewardRules
+
+
+def random_model(seed: int, S: int = 6, A: int = 3, Z: int = 4) -> POMDP:
+    """A random POMDP with many zeros, so that impossible observations occur."""
+    rng = np.random.default_rng(seed)
+
+    def rows(n: int, m: int) -> np.ndarray:
+        x = rng.random((n, m)) * (rng.random((n, m)) < 0.5)
+        x[np.arange(n), rng.integers(0, m, n)] += 0.1
+        return x / x.sum(axis=1, keepdims=True)
+
+    T = tuple(rows(S, S) for _ in range(A))
+    O = tuple(rows(S, Z) for _ in range(A))
+    return POMDP(tuple(f"s{i}" for i in range(S)), tuple(f"a{i}" for i in range(A)),
+                 tuple(f"z{i}" for i in range(Z)), 0.9, np.full(S, 1.0 / S), T, O,
+                 RewardRules.from_rows([]), source="random.pomdp")
+
+
+def eq6(model: POMDP, b: np.ndarray, a: int, z: int) -> np.ndarray:
+    """The paper's eq. 6 written out with loops."""
+    S = model.num_states
+    T, O = model.dense_T(a), model.dense_O(a)
+    num = np.array([O[s2, z] * sum(T[s, s2] * b[s] for s in range(S)) for s2 in range(S)])
+    den = sum(O[s2, z] * T[s, s2] * b[s] for s in range(S) for s2 in range(S))
+    return num / den
+
+
+@pytest.mark.parametrize("storage", ["dense", "sparse"])
+def test_update_matches_eq6_and_batch_matches_single(storage):
+    model = random_model(0).with_storage(storage)
+    updater = BeliefUpdater(model)
+    rng = np.random.default_rng(1)
+    beliefs, actions, observations, expected = [], [], [], []
+    while len(beliefs) < 60:
+        b = rng.dirichlet(np.ones(model.num_states))
+        a = int(rng.integers(model.num_actions))
+        z = int(rng.integers(model.num_observations))
+        if updater.observation_probabilities(b, a)[z] == 0:
+            continue
+        single = updater.update(b, a, z)
+        np.testing.assert_allclose(single, eq6(model, b, a, z), rtol=1e-12)
+        beliefs.append(b)
+        actions.append(a)
+        observations.append(z)
+        expected.append(single)
+    batch = updater.update_batch(np.array(beliefs), np.array(actions), np.array(observations))
+    np.testing.assert_allclose(batch, np.array(expected), rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("storage", ["dense", "sparse"])
+def test_predict_and_observation_probabilities(storage):
+    model = random_model(2).with_storage(storage)
+    updater = BeliefUpdater(model)
+    b = np.random.default_rng(3).dirichlet(np.ones(model.num_states))
+    for a in range(model.num_actions):
+        predicted = b @ model.dense_T(a)
+        np.testing.assert_allclose(updater.predict(b, a), predicted)
+        np.testing.assert_allclose(updater.predict_batch(b[None], a)[0], predicted)
+        p = updater.observation_probabilities(b, a)
+        np.testing.assert_allclose(p, predicted @ model.dense_O(a))
+        assert p.shape == (model.num_observations,)
+        assert p.sum() == pytest.approx(1.0)
+
+
+def test_names_are_accepted_and_checked():
+    model = random_model(4)
+    updater = BeliefUpdater(model)
+    b = model.start
+    z = int(np.argmax(updater.observation_probabilities(b, 1)))
+    np.testing.assert_array_equal(updater.update(b, "a1", f"z{z}"), updater.update(b, 1, z))
+    with pytest.raises(UnknownNameError, match="did you mean 'a1'"):
+        updater.update(b, "a_1", 0)
+    with pytest.raises(VigiaError, match=r"action index 7 is outside 0\.\.2"):
+        updater.update(b, 7, 0)
+    with pytest.raises(VigiaError, match="observation index -1"):
+        updater.update(b, 0, -1)
+    with pytest.raises(VigiaError, match=r"shape \(5,\), expected \(S,\) with S=6"):
+        updater.update(b[:5], 0, 0)
+    with pytest.raises(VigiaError, match="3 beliefs need 3 actions"):
+        updater.update_batch(np.tile(b, (3, 1)), np.zeros(2), np.zeros(3))
+    with pytest.raises(VigiaError, match=r"actions must lie in 0\.\.2"):
+        updater.update_batch(np.tile(b, (2, 1)), np.array([0, 3]), np.zeros(2))
+
+
+def test_non_finite_belief_is_an_error():
+    model = random_model(5)
+    updater = BeliefUpdater(model)
+    bad = np.full(model.num_states, np.nan)
+    with pytest.raises(VigiaError, match="non-finite"):
+        updater.update(bad, 0, 0)
+    with pytest.raises(VigiaError, match="belief 1 of the batch has non-finite"):
+        updater.update_batch(np.vstack([model.start, bad]), np.zeros(2), np.zeros(2))
+
+
+def impossible_case():
+    """Two states; z1 never follows a0 in state s0, and a0 keeps s0 in s0."""
+    T = (np.eye(2), np.full((2, 2), 0.5))
+    O = (np.array([[1.0, 0.0], [0.5, 0.5]]), np.full((2, 2), 0.5))
+    model = POMDP(("s0", "s1"), ("a0", "a1"), ("z0", "z1"), 0.9, np.array([1.0, 0.0]), T, O,
+                  RewardRules.from_rows([]), source="tiny.pomdp")
+    return model, np.array([1.0, 0.0])
+
+
+@pytest.mark.parametrize("storage", ["dense", "sparse"])
+def test_impossible_observation_raises_naming_everything(storage):
+    model, b = impossible_case()
+    updater = BeliefUpdater(model.with_storage(storage))
+    with pytest.raises(ImpossibleObservationError,
+                       match=r"tiny.pomdp: observation 'z1' has probability 0 after action "
+                             r"'a0' from the belief \[s0 1\].*on_impossible='predict'"):
+        updater.update(b, 0, 1)
+    with pytest.raises(ImpossibleObservationError, match="'z1'"):
+        updater.update_batch(np.array([[0.5, 0.5], b]), np.array([0, 0]), np.array([1, 1]))
+
+
+@pytest.mark.parametrize("storage", ["dense", "sparse"])
+def test_impossible_observation_can_keep_the_prediction(storage):
+    model, b = impossible_case()
+    updater = BeliefUpdater(model.with_storage(storage), on_impossible="predict")
+    with pytest.warns(ImpossibleObservationWarning, match="keeping the predicted belief"):
+        np.testing.assert_array_equal(updater.update(b, 0, 1), [1.0, 0.0])
+    with pytest.warns(ImpossibleObservationWarning):
+        out = updater.update_batch(np.array([[0.5, 0.5], b]), np.array([0, 0]),
+                                   np.array([1, 1]))
+    np.testing.assert_allclose(out, [[0.0, 1.0], [1.0, 0.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        updater.update(np.array([0.5, 0.5]), 0, 1)
+
+
+def test_bad_on_impossible_is_refused():
+    with pytest.raises(VigiaError, match="'raise' or 'predict'"):
+        BeliefUpdater(impossible_case()[0], on_impossible="ignore")  # type: ignore[arg-type]
+
