@@ -1,0 +1,148 @@
+"""The event simulator: any POMDP, any decisor, many episodes at once.
+
+Each step of a batch of episodes follows the model itself: the decisor picks actions from the
+beliefs (:meth:`Decisor.decide_batch`), the next states are drawn from ``T``, the observations
+from ``O``, the rewards are the model's exact ``R(a, s, s', z)``, and the beliefs are updated
+exactly (:meth:`BeliefUpdater.update_batch`). Draws come from :class:`CommonDraws`, so every
+decisor meets the same events. Episodes run for a horizon after which the discounted rest can
+change a return by less than a stated tolerance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from vigia.belief import BeliefUpdater
+from vigia.decision.base import Decisor
+from vigia.errors import ConfigError
+from vigia.model import POMDP
+from vigia.sim.events import BLOCK, CommonDraws, RowSampler
+from vigia.sim.rewards import StepRewards
+
+#: Default bound on the discounted rest of an episode beyond the horizon.
+TAIL_TOLERANCE = 0.01
+#: Beliefs held at once (episodes x states); larger batches are run in chunks of blocks.
+BELIEF_BUDGET = 1 << 22
+START_NAMES = ("nominal", "random")
+
+
+@dataclass(frozen=True)
+class Start:
+    """How episodes begin: the distribution the true state is drawn from, and the belief."""
+
+    name: str
+    state: np.ndarray
+    belief: np.ndarray
+
+
+def standard_starts(model: POMDP) -> dict[str, Start]:
+    """The paper's two starting situations.
+
+    ``nominal``: the state named ``nominal`` (else the first state), known to the decisor.
+    ``random``: a state drawn uniformly, the belief the model's start; where the start leaves
+    some state out (so the truth could contradict the belief), the uniform belief instead.
+    """
+    S = model.num_states
+    nominal = np.zeros(S)
+    nominal[model.states.index("nominal") if "nominal" in model.states else 0] = 1.0
+    uniform = np.full(S, 1.0 / S)
+    belief = model.start if np.all(model.start > 0) else uniform
+    return {"nominal": Start("nominal", nominal, nominal),
+            "random": Start("random", uniform, belief)}
+
+
+class ObservingDecisor(Decisor):
+    """A decisor that also reads each step's observations, not only the belief.
+
+    Baselines that react to raw symptoms (a round-robin of recoveries) are such; the simulator
+    calls :meth:`start_batch` before a batch of episodes and :meth:`observe_batch` after each
+    step.
+    """
+
+    def start_batch(self, size: int) -> None:
+        """Begin ``size`` episodes; called before their first decision."""
+
+    def observe_batch(self, actions: np.ndarray, observations: np.ndarray) -> None:
+        """Take note of the actions done and observations got in the last step."""
+
+
+def horizon_for(discount: float, max_abs_reward: float, tolerance: float) -> int:
+    """The fewest steps ``H`` with ``discount**H * max|R| / (1 - discount) <= tolerance``."""
+    if tolerance <= 0:
+        raise ConfigError(f"the tail tolerance must be positive, got {tolerance}")
+    if discount >= 1.0:
+        raise ConfigError(f"discount {discount} never makes the tail small: give a horizon")
+    if max_abs_reward == 0.0 or discount == 0.0:
+        return 1
+    bound = max_abs_reward / (1.0 - discount)
+    if bound <= tolerance:
+        return 1
+    return max(1, math.ceil(math.log(tolerance / bound) / math.log(discount)))
+
+
+class Simulator:
+    """Simulates ``model``; built once per model, then :meth:`run` for each decisor."""
+
+    def __init__(self, model: POMDP, *, tolerance: float = TAIL_TOLERANCE,
+                 horizon: int | None = None) -> None:
+        self.model = model
+        self.rewards = StepRewards(model)
+        if horizon is None:
+            horizon = horizon_for(model.discount, self.rewards.max_abs, tolerance)
+        elif horizon < 1:
+            raise ConfigError(f"the horizon must be at least 1 step, got {horizon}")
+        self.horizon = horizon
+        #: The most the steps beyond the horizon could add to a discounted return.
+        self.tail_bound = (math.inf if model.discount >= 1.0 else
+                           model.discount**horizon * self.rewards.max_abs
+                           / (1.0 - model.discount))
+        self.updater = BeliefUpdater(model)
+        self._transitions = RowSampler(model.T)
+        self._observations = RowSampler(model.O)
+        self._chunk_blocks = max(1, BELIEF_BUDGET // (BLOCK * model.num_states))
+
+    def run(self, decisor: Decisor, start: Start, draws: CommonDraws,
+            progress: Callable[[int], object] | None = None) -> np.ndarray:
+        """The discounted return of each of ``draws.episodes`` episodes, shape ``(episodes,)``.
+
+        ``progress(n)`` is called after each simulated step with the episodes it advanced.
+        """
+        blocks = list(range(draws.num_blocks))
+        parts = [self._run_chunk(decisor, start, draws, blocks[i:i + self._chunk_blocks],
+                                 progress)
+                 for i in range(0, len(blocks), self._chunk_blocks)]
+        return np.concatenate(parts)
+
+    def _run_chunk(self, decisor: Decisor, start: Start, draws: CommonDraws,
+                   blocks: list[int], progress: Callable[[int], object] | None) -> np.ndarray:
+        S, gamma = self.model.num_states, self.model.discount
+        stream = draws.uniforms(blocks)
+        first = next(stream)
+        n = first.size
+        state = np.minimum(np.searchsorted(np.cumsum(start.state), first, side="right"), S - 1)
+        belief = np.broadcast_to(start.belief, (n, S)).copy()
+        decisor.reset()
+        observing = isinstance(decisor, ObservingDecisor)
+        if observing:
+            decisor.start_batch(n)
+        returns = np.zeros(n)
+        weight = 1.0
+        for step in range(self.horizon):
+            action = np.asarray(decisor.decide_batch(belief, state), dtype=np.int64)
+            uniforms = next(stream)
+            next_state = self._transitions.sample(action * S + state, uniforms[:, 0])
+            observation = self._observations.sample(action * S + next_state, uniforms[:, 1])
+            returns += weight * self.rewards(action, state, next_state, observation)
+            weight *= gamma
+            if step + 1 < self.horizon:
+                belief = self.updater.update_batch(belief, action, observation)
+                if observing:
+                    decisor.observe_batch(action, observation)
+            state = next_state
+            if progress is not None:
+                progress(n)
+        return returns

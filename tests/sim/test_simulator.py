@@ -1,0 +1,115 @@
+"""The event simulator: common random numbers, seeds, the horizon, and exact values."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vigia.decision import make_decisor
+from vigia.errors import ConfigError
+from vigia.sim.baselines import ConstantAction
+from vigia.sim.events import BLOCK, CommonDraws
+from vigia.sim.simulator import Simulator, horizon_for, standard_starts
+
+
+def test_two_identical_decisors_meet_the_same_events(tiger_model) -> None:
+    sim = Simulator(tiger_model)
+    start = standard_starts(tiger_model)["random"]
+    draws = CommonDraws(11, 300)
+    first = sim.run(make_decisor("QMDP", tiger_model), start, draws)
+    second = sim.run(make_decisor("QMDP", tiger_model), start, draws)
+    assert np.array_equal(first, second)
+    assert np.unique(first).size > 1  # the episodes differ among themselves
+
+
+def test_a_seed_reproduces_and_another_seed_differs(tiger_model) -> None:
+    sim = Simulator(tiger_model)
+    decisor = make_decisor("MLS", tiger_model)
+    start = standard_starts(tiger_model)["random"]
+    a = sim.run(decisor, start, CommonDraws(5, 200))
+    assert np.array_equal(a, sim.run(decisor, start, CommonDraws(5, 200)))
+    assert not np.array_equal(a, sim.run(decisor, start, CommonDraws(6, 200)))
+
+
+def test_returns_do_not_depend_on_how_episodes_are_chunked(tiger_model) -> None:
+    sim = Simulator(tiger_model)
+    decisor = make_decisor("QMDP", tiger_model)
+    start = standard_starts(tiger_model)["random"]
+    draws = CommonDraws(2, 2 * BLOCK + 10)
+    together = sim.run(decisor, start, draws)
+    sim._chunk_blocks = 1
+    assert np.array_equal(together, sim.run(decisor, start, draws))
+    assert np.array_equal(together[:BLOCK], sim.run(decisor, start, CommonDraws(2, BLOCK)))
+
+
+@pytest.mark.parametrize(("discount", "max_abs", "tolerance"),
+                         [(0.85, 100.0, 0.01), (0.95, 10.0, 0.01), (0.5, 1.0, 1e-6)])
+def test_the_horizon_is_the_shortest_with_the_tail_below_tolerance(
+        discount: float, max_abs: float, tolerance: float) -> None:
+    H = horizon_for(discount, max_abs, tolerance)
+    tail = discount**H * max_abs / (1 - discount)
+    assert tail <= tolerance < discount ** (H - 1) * max_abs / (1 - discount)
+
+
+def test_the_simulated_tail_bound_holds(tiger_model) -> None:
+    sim = Simulator(tiger_model, tolerance=0.05)
+    assert sim.tail_bound <= 0.05
+    assert sim.tail_bound == pytest.approx(0.95**sim.horizon * 100 / 0.05)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"tolerance": 0.0}, "tolerance must be positive"),
+    ({"horizon": 0}, "at least 1 step"),
+])
+def test_bad_horizon_settings_are_errors(tiger_model, kwargs, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        Simulator(tiger_model, **kwargs)
+
+
+def test_discount_one_needs_a_horizon(make_random_model) -> None:
+    model = make_random_model(1, discount=1.0)
+    with pytest.raises(ConfigError, match="give a horizon"):
+        Simulator(model)
+    sim = Simulator(model, horizon=5)
+    assert sim.horizon == 5 and math.isinf(sim.tail_bound)
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_mean_return_of_a_fixed_action_is_its_exact_value(make_random_model, sparse) -> None:
+    model = make_random_model(3)
+    if sparse:
+        model = model.with_storage("sparse")
+    sim = Simulator(model, tolerance=1e-4)
+    start = standard_starts(model)["random"]
+    action = ConstantAction(model, "a0")
+    returns = sim.run(action, start, CommonDraws(9, 20_000))
+    T, R, g = model.dense_T(0), model.R[0], model.discount
+    value = np.linalg.solve(np.eye(model.num_states) - g * T, R)
+    ci = 1.96 * returns.std(ddof=1) / math.sqrt(returns.size)
+    assert abs(returns.mean() - start.state @ value) < ci + sim.tail_bound
+
+
+def test_omni_is_best_on_average(tiger_model) -> None:
+    sim = Simulator(tiger_model)
+    draws = CommonDraws(4, 500)
+    for start in standard_starts(tiger_model).values():
+        omni = sim.run(make_decisor("OMNI", tiger_model), start, draws).mean()
+        for name in ("MLS", "AV", "QMDP", "D-QMDP", "A-MLS"):
+            kwargs = {"threshold": 0.3} if "-" in name else {}
+            other = sim.run(make_decisor(name, tiger_model, **kwargs), start, draws).mean()
+            assert omni >= other
+
+
+def test_starts(robot_like_model, tiger_model) -> None:
+    starts = standard_starts(robot_like_model)
+    assert starts["nominal"].state.tolist() == [1.0, 0.0]
+    assert starts["nominal"].belief.tolist() == [1.0, 0.0]
+    assert starts["random"].state.tolist() == [0.5, 0.5]
+    assert np.array_equal(starts["random"].belief, robot_like_model.start)
+    known = type(tiger_model)(*(getattr(tiger_model, f) for f in
+                                ("states", "actions", "observations", "discount")),
+                              np.array([1.0, 0.0]), tiger_model.T, tiger_model.O,
+                              tiger_model.rewards)
+    assert standard_starts(known)["random"].belief.tolist() == [0.5, 0.5]
