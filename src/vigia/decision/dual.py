@@ -16,7 +16,6 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from scipy.special import xlogy
 
 from vigia.belief import BeliefUpdater
 from vigia.decision.base import Decision, Decisor, first_best
@@ -29,7 +28,8 @@ EntropyOf = Literal["state", "action"]
 
 def _negative_plogp(p: np.ndarray) -> np.ndarray:
     """``-sum p log p`` over the last axis, for unnormalized rows too (0 log 0 = 0)."""
-    return -xlogy(p, p).sum(axis=-1)
+    logs = np.log(p, out=np.zeros_like(p), where=p > 0.0)
+    return -np.einsum("...i,...i->...", p, logs)
 
 
 class DualMode(Decisor):
@@ -45,35 +45,46 @@ class DualMode(Decisor):
         self.model, self.base, self.threshold = model, base, float(threshold)
         self.entropy_of: EntropyOf = entropy_of
         self.updater = BeliefUpdater(model)
-        # The distribution whose entropy counts, as a linear map of the belief (None: itself).
-        self._project = (None if entropy_of == "state"
-                         else policy_votes(policy, model.num_actions))
         size = model.num_states if entropy_of == "state" else model.num_actions
         self._scale = float(np.log(size)) if size > 1 else 1.0
-        self._columns = []
+        self._votes = policy_votes(policy, model.num_actions)
+        # Per action: O's columns of the observations it can produce (S, Zp); for D-X the
+        # entropy of the observation in each next state (S,); for A-X the joint
+        # Pr(pi(s') = a', z | s') as columns (S, A' Zp), all-zero columns dropped.
+        self._observations: list[np.ndarray] = []
+        self._joint: list[np.ndarray] = []
         for a in range(model.num_actions):
             O = model.dense_O(a)
-            possible = np.flatnonzero(O.any(axis=0))
-            self._columns.append(np.ascontiguousarray(O[:, possible].T))
-
-    def _distribution(self, beliefs: np.ndarray) -> np.ndarray:
-        return beliefs if self._project is None else beliefs @ self._project
+            O = np.ascontiguousarray(O[:, O.any(axis=0)])
+            self._observations.append(O)
+            if entropy_of == "state":
+                self._joint.append(_negative_plogp(O))
+            else:
+                joint = (self._votes[:, :, None] * O[:, None, :]).reshape(O.shape[0], -1)
+                self._joint.append(np.ascontiguousarray(joint[:, joint.any(axis=0)]))
 
     def entropy(self, beliefs: np.ndarray) -> np.ndarray:
         """The normalized entropy of each belief's state (D-X) or action (A-X) distribution."""
-        return _negative_plogp(self._distribution(beliefs)) / self._scale
+        dist = beliefs if self.entropy_of == "state" else beliefs @ self._votes
+        return _negative_plogp(dist) / self._scale
 
     def expected_entropy(self, beliefs: np.ndarray) -> np.ndarray:
-        """``(B, A)``: ``sum_z Pr(z|b,a) H(b_z^a)`` (normalized), skipping impossible ``z``."""
+        """``(B, A)``: ``sum_z Pr(z|b,a) H(b_z^a)`` normalized, for beliefs ``(B, S)``.
+
+        It is the conditional entropy ``H(X | z) = H(X, z) - H(z)`` of the next state
+        (``X = s'``, where ``H(s', z) = H(s') + E H(z | s')``) or of its COMDP action
+        (``X = pi(s')``), under ``Pr(s', z) = (b T[a])(s') O[a](s', z)``; observations an
+        action cannot produce drop out.
+        """
         beliefs = np.atleast_2d(beliefs)
-        found = np.zeros((beliefs.shape[0], self.model.num_actions))
-        for a, columns in enumerate(self._columns):
+        found = np.empty((beliefs.shape[0], self.model.num_actions))
+        for a in range(self.model.num_actions):
             predicted = self.updater.predict_batch(beliefs, a)
-            for column in columns:
-                joint = predicted * column
-                # sum_z p_z H(u_z / p_z) = sum_z (H(u_z) + p_z log p_z), u_z unnormalized.
-                p = joint.sum(axis=1)
-                found[:, a] += _negative_plogp(self._distribution(joint)) + xlogy(p, p)
+            if self.entropy_of == "state":
+                joint = _negative_plogp(predicted) + predicted @ self._joint[a]
+            else:
+                joint = _negative_plogp(predicted @ self._joint[a])
+            found[:, a] = joint - _negative_plogp(predicted @ self._observations[a])
         return found / self._scale
 
     def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
