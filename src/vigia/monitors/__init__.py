@@ -1,1 +1,29 @@
-"""vigia.monitors."""
+"""Monitors: telemetry in, symptoms out.
+
+Five kinds, each reporting an observation component of the robot model (Table 3 of the paper):
+EPS (:class:`ProgressMonitor`), EPM (:class:`MotionProgressMonitor`), LD
+(:class:`LoopMonitor`), SD (:class:`SpinMonitor`) and the :class:`Watchdog` (EPS by default).
+:func:`load_monitors` builds them by name from a TOML config; docs/monitors.md explains them.
+"""
+
+from vigia.monitors.base import Monitor, Symptom
+from vigia.monitors.config import MONITOR_KINDS, build_monitors, load_monitors, read_config
+from vigia.monitors.epm import MotionProgressMonitor
+from vigia.monitors.eps import ProgressMonitor
+from vigia.monitors.loop import LoopMonitor
+from vigia.monitors.spin import SpinMonitor
+from vigia.monitors.watchdog import Watchdog
+
+__all__ = [
+    "MONITOR_KINDS",
+    "LoopMonitor",
+    "Monitor",
+    "MotionProgressMonitor",
+    "ProgressMonitor",
+    "SpinMonitor",
+    "Symptom",
+    "Watchdog",
+    "build_monitors",
+    "load_monitors",
+    "read_config",
+]

@@ -15,11 +15,16 @@ in the data.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from vigia.supervisor.telemetry import Telemetry
+from vigia.errors import ConfigError
+
+if TYPE_CHECKING:
+    from vigia.supervisor.telemetry import Telemetry
 
 #: Telemetry more than this many seconds apart is a hole in the data (10 missed samples at 10 Hz).
 DEFAULT_MAX_GAP = 1.0
@@ -40,6 +45,15 @@ class Symptom:
                 "why": self.why, "numbers": {k: round(v, 4) for k, v in self.numbers.items()}}
 
 
+def in_range(key: str, value: float, low: float = 0.0, high: float = math.inf) -> float:
+    """``value`` as a float if it is a number strictly between ``low`` and ``high``, else a
+    :class:`ConfigError` naming ``key``."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not low < value < high:
+        bounds = f"above {low:g}" if high == math.inf else f"between {low:g} and {high:g}"
+        raise ConfigError(f"{key} must be a number {bounds}, got {value!r}")
+    return float(value)
+
+
 class Monitor(ABC):
     """A symptom detector; subclasses implement :meth:`_reset` and :meth:`_check`."""
 
@@ -50,12 +64,16 @@ class Monitor(ABC):
     #: The telemetry fields it reads; a sample with a non-finite one is ignored.
     fields: tuple[str, ...] = ("t", "x", "y", "theta")
 
-    def __init__(self, *, component: str | None = None, max_gap: float = DEFAULT_MAX_GAP) -> None:
-        if max_gap <= 0:
-            raise ValueError(f"max_gap must be positive, got {max_gap}")
-        self.name = self.kind
+    def __init__(
+        self,
+        *,
+        name: str | None = None,
+        component: str | None = None,
+        max_gap: float = DEFAULT_MAX_GAP,
+    ) -> None:
+        self.name = name or self.kind
         self.component = component or self.default_component
-        self.max_gap = max_gap
+        self.max_gap = in_range("max_gap", max_gap)
         self.ignored: Counter[str] = Counter()
         self.reset()
 
@@ -63,6 +81,11 @@ class Monitor(ABC):
         """Forget the past: called at the start of a run and whenever FP resumes."""
         self._last_t: float | None = None
         self._reset()
+
+    def settings(self) -> dict[str, object]:
+        """The monitor's parameters, as a config would set them."""
+        return {k: v for k, v in vars(self).items()
+                if not k.startswith("_") and k not in ("name", "ignored")}
 
     def check(self, sample: Telemetry) -> Symptom | None:
         """Read one sample; the symptom if the monitored condition holds now, else ``None``."""

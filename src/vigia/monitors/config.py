@@ -1,0 +1,98 @@
+"""Monitors chosen and configured by name in a TOML file.
+
+Each table ``[monitors.NAME]`` makes one monitor. Its kind is ``NAME`` unless the table says
+``kind = "..."`` (so one kind can run twice with different settings); every other key is a
+parameter of that kind (see each class's docs), plus ``component`` (the observation component it
+reports) and ``max_gap`` for all. A monitor left out of the file does not run. The file may also
+hold a ``[supervisor]`` table (read by :class:`vigia.supervisor.SupervisorConfig`).
+"""
+
+from __future__ import annotations
+
+import inspect
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from vigia.errors import ConfigError, did_you_mean
+from vigia.monitors.base import Monitor
+from vigia.monitors.epm import MotionProgressMonitor
+from vigia.monitors.eps import ProgressMonitor
+from vigia.monitors.loop import LoopMonitor
+from vigia.monitors.spin import SpinMonitor
+from vigia.monitors.watchdog import Watchdog
+
+#: Every kind of monitor, by the name a config gives it.
+MONITOR_KINDS: dict[str, type[Monitor]] = {
+    cls.kind: cls
+    for cls in (ProgressMonitor, MotionProgressMonitor, LoopMonitor, SpinMonitor, Watchdog)
+}
+SECTIONS = ("monitors", "supervisor")
+DEFAULT_CONFIG = "monitors.toml"
+
+
+def read_config(path: str | Path | None = None) -> tuple[dict[str, object], str]:
+    """The parsed TOML file ``path`` (vigia's default config when ``None``) and its name."""
+    if path is None:
+        source = f"<vigia>/data/{DEFAULT_CONFIG}"
+        text = (resources.files("vigia") / "data" / DEFAULT_CONFIG).read_text("utf-8")
+    else:
+        source = str(path)
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as error:
+            raise ConfigError(f"{source}: cannot read the config: {error.strerror}") from None
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{source}: not valid TOML: {error}") from None
+    for key in table:
+        if key not in SECTIONS:
+            raise ConfigError(f"{source}: unknown section [{key}]{did_you_mean(key, SECTIONS)}; "
+                              f"known: {', '.join(SECTIONS)}")
+    return table, source
+
+
+def parameters(kind: type[Monitor]) -> list[str]:
+    """The parameters a config may set for ``kind``."""
+    own = [p for p in inspect.signature(kind.__init__).parameters if p not in ("self", "common")]
+    shared = [p for p in inspect.signature(Monitor.__init__).parameters if p not in ("self",)]
+    return own + [p for p in shared if p != "name"]
+
+
+def build_monitors(table: dict[str, object], source: str = "<config>") -> list[Monitor]:
+    """The monitors of a parsed config's ``[monitors.*]`` tables, in file order."""
+    section = table.get("monitors", {})
+    if not isinstance(section, dict):
+        raise ConfigError(f"{source}: 'monitors' must be a table of [monitors.NAME] tables")
+    built = []
+    for name, settings in section.items():
+        where = f"{source}: [monitors.{name}]"
+        if not isinstance(settings, dict):
+            raise ConfigError(f"{where} must be a table of parameters, got {settings!r}")
+        settings = dict(settings)
+        kind_name = settings.pop("kind", name)
+        if kind_name not in MONITOR_KINDS:
+            raise ConfigError(f"{where}: unknown monitor kind {kind_name!r}"
+                              f"{did_you_mean(str(kind_name), MONITOR_KINDS)}; "
+                              f"known: {', '.join(MONITOR_KINDS)}")
+        kind = MONITOR_KINDS[kind_name]
+        allowed = parameters(kind)
+        for key in settings:
+            if key not in allowed:
+                raise ConfigError(f"{where}: unknown parameter {key!r}{did_you_mean(key, allowed)}"
+                                  f" of {kind_name}; known: {', '.join(allowed)}")
+        component = settings.get("component")
+        if component is not None and not isinstance(component, str):
+            raise ConfigError(f"{where}.component must be an observation component name, "
+                              f"got {component!r}")
+        try:
+            built.append(kind(name=name, **settings))
+        except ConfigError as error:
+            raise ConfigError(f"{where}.{error}") from None
+    return built
+
+
+def load_monitors(path: str | Path | None = None) -> list[Monitor]:
+    """The monitors configured in ``path`` (vigia's default config when ``None``)."""
+    return build_monitors(*read_config(path))

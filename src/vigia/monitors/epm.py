@@ -1,0 +1,78 @@
+"""EPM, position error while moving: the robot moves but makes little progress along its path."""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from vigia.monitors.base import Monitor, Symptom, in_range
+from vigia.monitors.geometry import distance_to_go
+
+if TYPE_CHECKING:
+    from vigia.supervisor.telemetry import Telemetry
+
+
+class MotionProgressMonitor(Monitor):
+    """Fires while, over the last ``window`` seconds, the robot moved (mean measured speed at
+    least ``min_speed``) but its distance to go along the plan shrank by less than ``ratio``
+    of what the commanded forward speed predicts (its integral over the window), provided that
+    prediction is at least ``min_expected`` metres.
+
+    No published monitor fixes these; they are vigia's: a 5 s window (half of Nav2's progress
+    time allowance, so EPM speaks before EPS would), ratio 0.25, ``min_expected`` 0.5 m (Nav2's
+    progress radius: less commanded travel than that is too little to judge) and ``min_speed``
+    0.05 m/s (below it the robot is stopped: EPS's case). The distance to go is measured along
+    the plan, or straight to the goal when there is no plan; with neither, EPM cannot judge and
+    its window restarts. A replanned, longer path counts as negative progress.
+    """
+
+    kind = "EPM"
+    default_component = "EPM"
+    fields = ("t", "x", "y", "v", "v_cmd")
+
+    def __init__(
+        self,
+        *,
+        window: float = 5.0,
+        ratio: float = 0.25,
+        min_expected: float = 0.5,
+        min_speed: float = 0.05,
+        **common: object,
+    ) -> None:
+        self.window = in_range("window", window)
+        self.ratio = in_range("ratio", ratio, 0.0, 1.0)
+        self.min_expected = in_range("min_expected", min_expected)
+        self.min_speed = in_range("min_speed", min_speed)
+        super().__init__(**common)  # type: ignore[arg-type]
+
+    def _reset(self) -> None:
+        #: (t, distance to go, commanded forward speed, measured speed) per sample.
+        self._trail: deque[tuple[float, float, float, float]] = deque()
+
+    def _check(self, s: Telemetry) -> Symptom | None:
+        to_go = distance_to_go(s)
+        if to_go is None:
+            self._trail.clear()
+            return None
+        self._trail.append((s.t, to_go, max(s.v_cmd, 0.0), abs(s.v)))
+        while len(self._trail) > 2 and s.t - self._trail[1][0] >= self.window:
+            self._trail.popleft()
+        span = s.t - self._trail[0][0]
+        if span < self.window:
+            return None
+        trail = np.array(self._trail)
+        dts = np.diff(trail[:, 0])
+        expected = float(dts @ trail[:-1, 2])
+        mean_speed = float(dts @ trail[:-1, 3]) / span
+        progress = self._trail[0][1] - to_go
+        if (expected < self.min_expected or mean_speed < self.min_speed
+                or progress >= self.ratio * expected):
+            return None
+        return self.symptom(
+            s, f"progressed {progress:.2f} m along the path in {span:.1f} s, "
+               f"{100 * progress / expected:.0f}% of the {expected:.2f} m commanded, "
+               f"while moving at {mean_speed:.2f} m/s",
+            progress=progress, expected=expected, speed=mean_speed, seconds=span)
+

@@ -1,0 +1,74 @@
+"""LD, loop detected: the robot comes back to where it was after travelling a good distance."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from vigia.monitors.base import Monitor, Symptom, in_range
+
+if TYPE_CHECKING:
+    from vigia.supervisor.telemetry import Telemetry
+
+
+class LoopMonitor(Monitor):
+    """Fires while the robot is within ``radius`` of a pose it left at least ``travel`` metres
+    of travel ago.
+
+    ``radius`` is move_base's ``oscillation_distance`` (0.5 m). ``travel`` (3 m, vigia's choice)
+    is about the length of a circle of that radius: a shorter excursion that returns is jitter,
+    not a loop. The trail keeps a point every ``spacing`` metres (0.1 m) and travel is counted
+    between kept points, so pose noise of a standing robot adds no travel; it remembers the last
+    ``memory`` metres (50 m). A new goal starts a new trail: coming back on a new task is no loop.
+    """
+
+    kind = "LD"
+    default_component = "LD"
+    fields = ("t", "x", "y")
+
+    def __init__(
+        self,
+        *,
+        radius: float = 0.5,
+        travel: float = 3.0,
+        spacing: float = 0.1,
+        memory: float = 50.0,
+        **common: object,
+    ) -> None:
+        self.radius = in_range("radius", radius)
+        self.travel = in_range("travel", travel)
+        self.spacing = in_range("spacing", spacing)
+        self.memory = in_range("memory", memory)
+        super().__init__(**common)  # type: ignore[arg-type]
+
+    def _reset(self) -> None:
+        self._points: list[tuple[float, float, float, float]] = []  # (travel, x, y, t)
+        self._goal: tuple[float, float] | None = None
+
+    def _check(self, s: Telemetry) -> Symptom | None:
+        if s.goal != self._goal:
+            self._points, self._goal = [], s.goal
+        if not self._points:
+            self._points.append((0.0, s.x, s.y, s.t))
+            return None
+        last = self._points[-1]
+        travelled = last[0] + math.hypot(s.x - last[1], s.y - last[2])
+        if travelled - last[0] >= self.spacing:
+            self._points.append((travelled, s.x, s.y, s.t))
+            while travelled - self._points[0][0] > self.memory:
+                self._points.pop(0)
+        trail = np.array(self._points)
+        old = trail[trail[:, 0] <= travelled - self.travel]
+        if not len(old):
+            return None
+        gaps = np.hypot(old[:, 1] - s.x, old[:, 2] - s.y)
+        i = int(np.argmin(gaps))
+        if gaps[i] >= self.radius:
+            return None
+        loop = travelled - old[i, 0]
+        return self.symptom(
+            s, f"back within {gaps[i]:.2f} m of ({old[i, 1]:.2f}, {old[i, 2]:.2f}), left "
+               f"{s.t - old[i, 3]:.1f} s and {loop:.2f} m of travel ago",
+            distance=float(gaps[i]), travel=float(loop), seconds=float(s.t - old[i, 3]))
