@@ -75,6 +75,8 @@ class Monitor(ABC):
         self.component = component or self.default_component
         self.max_gap = in_range("max_gap", max_gap)
         self.ignored: Counter[str] = Counter()
+        #: How many samples it has judged (those not ignored).
+        self.accepted = 0
         self.reset()
 
     def reset(self) -> None:
@@ -85,7 +87,7 @@ class Monitor(ABC):
     def settings(self) -> dict[str, object]:
         """The monitor's parameters, as a config would set them."""
         return {k: v for k, v in vars(self).items()
-                if not k.startswith("_") and k not in ("name", "ignored")}
+                if not k.startswith("_") and k not in ("name", "ignored", "accepted")}
 
     def check(self, sample: Telemetry) -> Symptom | None:
         """Read one sample; the symptom if the monitored condition holds now, else ``None``."""
@@ -103,6 +105,7 @@ class Monitor(ABC):
                 self.ignored["gap"] += 1
                 self._reset()
         self._last_t = sample.t
+        self.accepted += 1
         return self._check(sample)
 
     def symptom(self, sample: Telemetry, why: str, **numbers: float) -> Symptom:

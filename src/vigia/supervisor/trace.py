@@ -12,10 +12,12 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol, TextIO
+from typing import TYPE_CHECKING, Protocol, TextIO
 
-from vigia.monitors.base import Symptom
 from vigia.supervisor.telemetry import Telemetry
+
+if TYPE_CHECKING:
+    from vigia.monitors.base import Symptom
 
 
 @dataclass(frozen=True, eq=False)

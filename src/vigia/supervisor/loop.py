@@ -1,0 +1,318 @@
+"""The supervisor: the one loop of vigia, at a fixed tick from an injected clock.
+
+Every tick it polls the adapter's telemetry and runs the monitors on it (during Follow Path), or
+polls the running recovery action's outcome. A POMDP step ends after ``fp_step`` seconds of FP,
+or when a recovery action reports its outcome or reaches its time limit. At the end of a step
+the fired monitors' components and the outcome's components form the joint observation; the
+belief is updated exactly (eq. 6 of the paper), the decisor picks the next action, every sink
+receives the step's record and the adapter is told the action.
+
+Failures are reported and handled, never hidden: a monitor that raises is disabled for the rest
+of the run and named in the step's ``events``; an FP step without usable telemetry keeps the
+predicted belief (no observation is not "no symptom"); an observation the model calls
+impossible keeps the predicted belief; an adapter that raises stops the run with
+:attr:`StopReason.ADAPTER_ERROR` and its message.
+"""
+
+from __future__ import annotations
+
+import enum
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vigia.belief import BeliefUpdater, ImpossibleObservationWarning
+from vigia.decision import Decision, Decisor, make_decisor
+from vigia.errors import ConfigError
+from vigia.model import POMDP
+from vigia.model.joint import component_marginals, observation_components, observation_index
+from vigia.monitors import Monitor, Symptom, load_monitors
+from vigia.supervisor.adapter import Adapter
+from vigia.supervisor.clock import Clock
+from vigia.supervisor.config import SupervisorConfig
+from vigia.supervisor.telemetry import ActionOutcome, Telemetry
+from vigia.supervisor.trace import Sink, StepRecord
+
+#: The nominal action, the only one during which monitors run (Table 4 of the paper).
+FOLLOW_PATH = "FP"
+
+
+class StopReason(enum.Enum):
+    """Why a run ended."""
+
+    FINISHED = "finished"  # the adapter had nothing more to do
+    TIME_LIMIT = "time_limit"  # the run reached the duration it was given
+    ADAPTER_ERROR = "adapter_error"  # the adapter raised; see RunResult.message
+    INTERRUPTED = "interrupted"  # KeyboardInterrupt
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """What a run did: why it stopped, every step, the final belief."""
+
+    reason: StopReason
+    message: str
+    steps: tuple[StepRecord, ...]
+    belief: np.ndarray
+    t_start: float
+    t_end: float
+    #: Samples each monitor ignored, by kind (``nan``, ``duplicate``, ``out_of_order``, ``gap``).
+    ignored: dict[str, dict[str, int]] = field(default_factory=dict)
+    #: Sinks that raised and were dropped.
+    sink_errors: tuple[str, ...] = ()
+
+    @property
+    def actions(self) -> list[str]:
+        """The action of every step, in order."""
+        return [s.action for s in self.steps]
+
+    @property
+    def duration(self) -> float:
+        return self.t_end - self.t_start
+
+    def summary(self) -> dict[str, object]:
+        return {"reason": self.reason.value, "message": self.message, "steps": len(self.steps),
+                "t_end": round(self.t_end, 4), "duration": round(self.duration, 4),
+                "actions": self.actions, "ignored": self.ignored,
+                "sink_errors": list(self.sink_errors)}
+
+
+class _AdapterFailed(Exception):
+    """Internal: the adapter raised; carries the message to stop with."""
+
+
+@dataclass
+class _Step:
+    """The step in progress."""
+
+    index: int
+    action: str
+    tick_start: int
+    t_start: float
+    samples: list[Telemetry] = field(default_factory=list)
+    symptoms: dict[str, Symptom] = field(default_factory=dict)  # first firing per monitor
+    events: list[str] = field(default_factory=list)
+    usable: bool = False  # some monitor accepted a sample
+
+
+class Supervisor:
+    """Runs ``model``'s belief and a decisor over an :class:`Adapter`.
+
+    ``monitors`` default to vigia's default config, ``decisor`` to ``config.decisor`` built for
+    ``model``; each monitor's component must be an observation component of ``model``.
+    """
+
+    def __init__(
+        self,
+        model: POMDP,
+        adapter: Adapter,
+        *,
+        clock: Clock,
+        config: SupervisorConfig | None = None,
+        monitors: Sequence[Monitor] | None = None,
+        decisor: Decisor | None = None,
+        sinks: Iterable[Sink] = (),
+    ) -> None:
+        self.model, self.adapter, self.clock = model, adapter, clock
+        self.config = config or SupervisorConfig()
+        self.monitors = list(load_monitors() if monitors is None else monitors)
+        self.decisor = decisor or make_decisor(self.config.decisor, model,
+                                               threshold=self.config.threshold)
+        self.sinks = list(sinks)
+        #: Sinks that raised during the current run, reported in the events and the summary.
+        self.sink_errors: list[str] = []
+        self.updater = BeliefUpdater(model, on_impossible="predict")
+        if FOLLOW_PATH not in model.actions:
+            raise ConfigError(f"{model.source}: the supervisor needs a Follow Path action "
+                              f"{FOLLOW_PATH!r}; the model's actions are {model.actions}")
+        observable = {c for z in range(model.num_observations)
+                      for c in observation_components(model, z)}
+        for m in self.monitors:
+            if m.component not in observable:
+                raise ConfigError(f"monitor {m.name} reports {m.component!r}, which is no "
+                                  f"observation component of {model.source} (it has "
+                                  f"{', '.join(sorted(observable))}): set its component")
+
+    # -- the run ---------------------------------------------------------------------------
+
+    def run(self, *, seed: int | None = None, duration: float | None = None) -> RunResult:
+        """Supervise until the adapter has finished, ``duration`` seconds have passed, or the
+        adapter fails; every sink gets the header, each step and the summary."""
+        cfg, model = self.config, self.model
+        steps: list[StepRecord] = []
+        belief = np.asarray(model.start, dtype=np.float64).copy()
+        active = list(self.monitors)
+        reason, message = StopReason.FINISHED, "the adapter has finished"
+        t0 = self.clock.now()
+        t_now = t0
+        self.sink_errors, self._reported_sink_errors = [], 0
+        try:
+            self._adapter("reset", seed)
+            for m in active:
+                m.reset()
+            self.decisor.reset()
+            decision = self.decisor.decide(belief)
+            self._emit("begin", self._header(seed, t0, belief, decision))
+            step = self._start(0, model.actions[decision.action], 0, t0, previous=None,
+                               active=active)
+            tick = 0
+            while True:
+                tick += 1
+                self.clock.sleep_until(t0 + tick * cfg.tick)
+                t_now = self.clock.now()
+                finished = self._adapter("finished")
+                new = list(self._adapter("telemetry"))
+                step.samples.extend(new)
+                ended_by, outcome = self._advance(step, tick, new, active, finished)
+                if duration is not None and t_now - t0 >= duration and ended_by is None:
+                    ended_by, outcome = "time_limit", ActionOutcome()
+                if ended_by is None:
+                    continue
+                belief, decision, record = self._close(step, t_now, ended_by, outcome, belief)
+                steps.append(record)
+                self._emit("step", record)
+                if finished:
+                    break
+                if ended_by == "time_limit":
+                    reason, message = StopReason.TIME_LIMIT, f"ran for {duration:g} s"
+                    break
+                step = self._start(step.index + 1, model.actions[decision.action], tick,
+                                   t_now, previous=step.action, active=active)
+        except _AdapterFailed as failure:
+            reason, message = StopReason.ADAPTER_ERROR, str(failure)
+        except KeyboardInterrupt:
+            reason, message = StopReason.INTERRUPTED, "interrupted"
+            raise
+        finally:
+            if reason is not StopReason.ADAPTER_ERROR:
+                try:
+                    self.adapter.stop()
+                except Exception as error:  # the run is over; say so and go on
+                    message += f"; stopping the adapter raised {_describe(error)}"
+            result = RunResult(reason, message, tuple(steps), belief, t0, t_now,
+                               {m.name: dict(m.ignored) for m in self.monitors if m.ignored},
+                               tuple(self.sink_errors))
+            self._emit("end", result.summary())
+        return result
+
+    # -- one step --------------------------------------------------------------------------
+
+    def _start(self, index: int, action: str, tick: int, t: float, *, previous: str | None,
+               active: list[Monitor]) -> _Step:
+        step = _Step(index, action, tick, t)
+        if action == FOLLOW_PATH and previous not in (None, FOLLOW_PATH):
+            for m in active:
+                m.reset()
+        self._adapter("start", action)
+        return step
+
+    def _advance(self, step: _Step, tick: int, new: list[Telemetry], active: list[Monitor],
+                 finished: bool) -> tuple[str | None, ActionOutcome]:
+        """Run this tick's work for ``step``; how the step ended (``None`` while it runs)."""
+        cfg = self.config
+        elapsed = tick - step.tick_start
+        if step.action == FOLLOW_PATH:
+            self._monitor(step, new, active)
+            if finished:
+                return "finished", ActionOutcome()
+            return ("period" if elapsed >= cfg.ticks(cfg.fp_step) else None), ActionOutcome()
+        outcome = self._adapter("poll_outcome")
+        if outcome is not None:
+            return "outcome", outcome
+        if finished:
+            return "finished", ActionOutcome()
+        if elapsed >= cfg.ticks(cfg.timeout(step.action)):
+            self._adapter("stop")
+            return "timeout", ActionOutcome(note=f"no outcome in {cfg.timeout(step.action):g} s")
+        return None, ActionOutcome()
+
+    def _monitor(self, step: _Step, new: list[Telemetry], active: list[Monitor]) -> None:
+        for m in list(active):
+            for sample in new:
+                before = m.accepted
+                try:
+                    symptom = m.check(sample)
+                except Exception as error:  # a broken monitor must not stop the robot
+                    active.remove(m)
+                    step.events.append(f"monitor {m.name} raised {_describe(error)}; disabled "
+                                       "for the rest of the run")
+                    break
+                step.usable |= m.accepted > before
+                if symptom is not None and m.name not in step.symptoms:
+                    step.symptoms[m.name] = symptom
+
+    def _close(self, step: _Step, t: float, ended_by: str, outcome: ActionOutcome,
+               belief: np.ndarray) -> tuple[np.ndarray, Decision, StepRecord]:
+        model, events = self.model, step.events
+        events.extend(self.sink_errors[self._reported_sink_errors:])
+        self._reported_sink_errors = len(self.sink_errors)
+        fired = {s.component for s in step.symptoms.values()} | set(outcome.components)
+        if step.action == FOLLOW_PATH and not step.usable and not fired:
+            events.append("no usable telemetry in this step: the belief is only predicted")
+            belief, observation = self.updater.predict(belief, step.action), "unobserved"
+        else:
+            z = observation_index(model, fired)
+            observation = model.observations[z]
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", ImpossibleObservationWarning)
+                belief = self.updater.update(belief, step.action, z)
+            events.extend(str(w.message) for w in caught
+                          if issubclass(w.category, ImpossibleObservationWarning))
+        decision = self.decisor.decide(belief)
+        record = StepRecord(
+            index=step.index, t_start=step.t_start, t_end=t, action=step.action,
+            ended_by=ended_by, outcome=frozenset(outcome.components),
+            outcome_note=outcome.note, symptoms=tuple(step.symptoms.values()),
+            observation=observation, top_states=self._top(belief),
+            marginals=component_marginals(model, belief),
+            next_action=model.actions[decision.action], reason=decision.reason,
+            events=tuple(events), samples=tuple(step.samples))
+        return belief, decision, record
+
+    # -- helpers ---------------------------------------------------------------------------
+
+    def _top(self, belief: np.ndarray) -> tuple[tuple[str, float], ...]:
+        order = np.argsort(-belief, kind="stable")[: self.config.top_states]
+        return tuple((self.model.states[i], float(belief[i])) for i in order)
+
+    def _header(self, seed: int | None, t0: float, belief: np.ndarray, decision: Decision
+                ) -> dict[str, object]:
+        return {
+            "model": self.model.source,
+            "decisor": self.decisor.name,
+            "config": self.config.as_json(),
+            "monitors": [{"name": m.name, "kind": m.kind, "component": m.component,
+                          **m.settings()} for m in self.monitors],
+            "seed": seed,
+            "t_start": round(t0, 4),
+            "top_states": [[n, round(p, 6)] for n, p in self._top(belief)],
+            "marginals": {k: round(p, 6) for k, p in component_marginals(self.model,
+                                                                         belief).items()},
+            "first_action": self.model.actions[decision.action],
+            "reason": decision.reason,
+        }
+
+    def _adapter(self, hook: str, *args: object) -> Any:
+        """Call the adapter's ``hook``; its exception becomes the run's stop reason."""
+        try:
+            return getattr(self.adapter, hook)(*args)
+        except Exception as error:
+            raise _AdapterFailed(f"adapter {hook}() raised {_describe(error)}") from error
+
+    def _emit(self, what: str, payload: object) -> None:
+        """Hand ``payload`` to every sink; a sink that raises is dropped, and the others and
+        the run's result say so."""
+        for sink in list(self.sinks):
+            try:
+                getattr(sink, what)(payload)
+            except Exception as error:
+                self.sinks.remove(sink)
+                self.sink_errors.append(f"sink {type(sink).__name__}.{what}() raised "
+                                        f"{_describe(error)}; dropped for the rest of the run")
+
+
+def _describe(error: BaseException) -> str:
+    return f"{type(error).__name__}: {error}"
