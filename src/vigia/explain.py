@@ -1,0 +1,189 @@
+"""Scripted runs: replay what the world returns, let a decisor choose, and show why.
+
+A script (TOML; ``src/vigia/data/scripts/*.toml`` ship, users write their own) describes the world
+as *phases*. In each phase it says, for every action the supervisor may take, which joint
+observation the world returns (``FP = "EPM"``) and, optionally, which phase follows
+(``NP = { observe = "ALT", then = "free" }``). The decisor is not scripted: it picks each action
+from the exact belief, so a script is a test of the model and the decisor together. ``expect``,
+when given, is the action sequence the run should show (the paper's, for the shipped scripts)::
+
+    description = "A corridor on the planned path is blocked."
+    steps = 6
+    expect = ["FP", "FP", "GO", "NP", "FP", "FP"]
+
+    [phases.blocked]        # the first phase is where the run starts
+    FP = "EPM"
+    GO = "none"
+    NP = { observe = "ALT", then = "free" }
+
+    [phases.free]
+    FP = "none"
+
+An observation is written as in the model's export: fired components joined by ``_`` (in any
+order), or ``none``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+
+from vigia.belief import BeliefUpdater
+from vigia.decision import Decisor
+from vigia.errors import ConfigError, UnknownNameError, VigiaError
+from vigia.model import POMDP
+from vigia.model.factored import NONE
+from vigia.model.joint import component_marginals, observation_index
+
+#: How many of the most likely states a step shows.
+TOP_STATES = 3
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What the world returns for one action in one phase, and the phase that follows."""
+
+    observation: str
+    then: str | None = None
+
+
+@dataclass(frozen=True)
+class Script:
+    """A scripted world: phases of per-action outcomes, a length, and the expected actions."""
+
+    name: str
+    description: str
+    steps: int
+    phases: dict[str, dict[str, Outcome]]
+    expect: tuple[str, ...] | None = None
+
+    @property
+    def first_phase(self) -> str:
+        return next(iter(self.phases))
+
+
+@dataclass(frozen=True)
+class Step:
+    """One supervision step: the action chosen and why, what came back, and the belief after."""
+
+    index: int
+    phase: str
+    action: str
+    reason: str
+    observation: str
+    top_states: tuple[tuple[str, float], ...]
+    marginals: dict[str, float]
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "step": self.index, "phase": self.phase, "action": self.action, "reason": self.reason,
+            "observation": self.observation,
+            "top_states": [{"state": s, "probability": p} for s, p in self.top_states],
+            "marginals": self.marginals,
+        }
+
+
+def shipped_scripts() -> tuple[str, ...]:
+    """The names of the scripts that ship with vigia."""
+    folder = files("vigia.data").joinpath("scripts")
+    return tuple(sorted(p.name.removesuffix(".toml") for p in folder.iterdir()
+                        if p.name.endswith(".toml")))
+
+
+def load_script(spec: str | Path) -> Script:
+    """The script ``spec`` names: a shipped name (``blocked-corridor``) or a TOML file's path."""
+    if str(spec) in shipped_scripts():
+        resource = files("vigia.data").joinpath("scripts").joinpath(f"{spec}.toml")
+        return parse_script(resource.read_text(encoding="utf-8"), str(spec))
+    path = Path(spec)
+    if not path.is_file():
+        raise UnknownNameError("script (a shipped name or a file)", str(spec), shipped_scripts())
+    return parse_script(path.read_text(encoding="utf-8"), str(path))
+
+
+def parse_script(text: str, source: str) -> Script:
+    """Read a script's TOML text; every mistake is a :class:`ConfigError` naming ``source``."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{source}: not valid TOML: {error}") from None
+    known = {"description", "steps", "expect", "phases"}
+    for key in data:
+        if key not in known:
+            raise ConfigError(f"{source}: unknown key {key!r}; a script has {sorted(known)}")
+    steps = data.get("steps")
+    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+        raise ConfigError(f"{source}: 'steps' must be a positive integer, found {steps!r}")
+    expect = data.get("expect")
+    if expect is not None and (not isinstance(expect, list)
+                               or not all(isinstance(a, str) for a in expect)):
+        raise ConfigError(f"{source}: 'expect' must be a list of action names, found {expect!r}")
+    raw = data.get("phases")
+    if not isinstance(raw, dict) or not raw:
+        raise ConfigError(f"{source}: needs [phases.NAME] tables, one per situation of the world")
+    phases: dict[str, dict[str, Outcome]] = {}
+    for phase, table in raw.items():
+        if not isinstance(table, dict):
+            raise ConfigError(f"{source}: phases.{phase} must be a table of ACTION = outcome")
+        phases[phase] = {a: _outcome(v, f"{source}: phases.{phase}.{a}") for a, v in table.items()}
+    for phase, table in phases.items():
+        for action, outcome in table.items():
+            if outcome.then is not None and outcome.then not in phases:
+                raise ConfigError(f"{source}: phases.{phase}.{action} goes to phase "
+                                  f"{outcome.then!r}, which the script does not define "
+                                  f"(phases: {', '.join(phases)})")
+    description = str(data.get("description", ""))
+    return Script(Path(source).stem if source.endswith(".toml") else source, description, steps,
+                  phases, tuple(expect) if expect is not None else None)
+
+
+def _outcome(value: object, where: str) -> Outcome:
+    if isinstance(value, str):
+        return Outcome(value)
+    if isinstance(value, dict) and isinstance(value.get("observe"), str) and set(value) <= {
+            "observe", "then"} and isinstance(value.get("then", ""), str):
+        return Outcome(value["observe"], value.get("then"))
+    raise ConfigError(f"{where}: expected an observation name or {{ observe = \"...\", "
+                      f"then = \"PHASE\" }}, found {value!r}")
+
+
+def _observation(model: POMDP, name: str, where: str) -> int:
+    fired = [] if name == NONE else name.split("_")
+    try:
+        return observation_index(model, fired)
+    except UnknownNameError as error:
+        raise ConfigError(f"{where}: {error}") from None
+
+
+def replay(script: Script, model: POMDP, decisor: Decisor) -> list[Step]:
+    """Run ``script`` on ``model``: the decisor acts from the exact belief, the script answers."""
+    updater = BeliefUpdater(model)
+    belief = model.start.copy()
+    phase = script.first_phase
+    steps: list[Step] = []
+    for index in range(1, script.steps + 1):
+        decision = decisor.decide(belief)
+        action = model.actions[decision.action]
+        outcome = script.phases[phase].get(action)
+        where = f"script {script.name}, step {index}, phase {phase}"
+        if outcome is None:
+            raise ConfigError(f"{where}: the decisor chose {action} ({decision.reason}), and the "
+                              f"script does not say what the world returns for it; add "
+                              f"{action} = \"OBSERVATION\" to [phases.{phase}]")
+        z = _observation(model, outcome.observation, f"{where}, {action}")
+        try:
+            belief = updater.update(belief, decision.action, z)
+        except VigiaError as error:
+            raise ConfigError(f"{where}: {error}") from None
+        order = np.argsort(-belief, kind="stable")[:TOP_STATES]
+        steps.append(Step(
+            index, phase, action, decision.reason, model.observations[z],
+            tuple((model.states[s], float(belief[s])) for s in order if belief[s] > 0),
+            component_marginals(model, belief),
+        ))
+        phase = outcome.then or phase
+    return steps
