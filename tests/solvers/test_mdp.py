@@ -88,3 +88,36 @@ def test_bad_arguments():
         value_iteration(model, epsilon=0)
     with pytest.raises(VigiaError, match="did not reach epsilon=1e-09 in 3 sweeps"):
         value_iteration(model, epsilon=1e-9, max_iterations=3)
+
+
+def test_corpus_values_against_the_policy_linear_system(corpus_dir):
+    """Every public file: V within its bound of the exact value of the greedy policy (a sparse
+    linear solve), Q its one-step lookahead; undiscounted ones satisfy Bellman's equation."""
+    import warnings
+
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from vigia.formats.cassandra import read_pomdp
+
+    for path in sorted(corpus_dir.glob("*.pomdp")):
+        model = read_pomdp(path)
+        S, A, g = model.num_states, model.num_actions, model.discount
+        P = sp.vstack([sp.csr_array(t) for t in model.T], format="csr")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", MDPConvergenceWarning)
+            sol = value_iteration(model, epsilon=1e-7)
+        lookahead = model.R + g * (P @ sol.V).reshape(A, S)
+        if g < 1.0:
+            T_pi = P[sol.policy * S + np.arange(S)]
+            exact = spla.spsolve(sp.csc_array(sp.eye_array(S) - g * T_pi),
+                                 model.R[sol.policy, np.arange(S)])
+            # The linear solve is itself exact only to about its condition number 1 / (1-g).
+            tolerance = sol.error_bound + 1e-9 + 16e-16 * np.abs(exact).max() / (1.0 - g)
+            assert np.max(np.abs(sol.V - exact)) <= tolerance, path.name
+            Q = model.R + g * (P @ exact).reshape(A, S)
+            np.testing.assert_allclose(sol.Q, Q, atol=tolerance, err_msg=path.name)
+        elif not caught:
+            np.testing.assert_allclose(lookahead.max(axis=0), sol.V, atol=1e-7,
+                                       err_msg=path.name)
+        assert np.all(sol.Q[sol.policy, np.arange(S)] >= sol.Q.max(axis=0) - 1e-6), path.name

@@ -1,10 +1,10 @@
 """The exact belief update of the paper's eq. 6, for one belief and for a batch of beliefs.
 
-``b'(s') = O(z|a,s') sum_s T(s'|s,a) b(s) / Pr(z | b, a)``. The updater precomputes, per action
-``a`` and observation ``z`` that ``a`` can produce at all, the matrix ``T[a] * O[a][:, z]``
-(dense, or CSR for sparse models), so one update is a matrix-vector product and a normalization.
-A batch is grouped by ``(a, z)``: on the robot model most pairs are impossible (only FP observes
-the monitors, GO observes BO, NP observes ALT), so a batch has few groups.
+``b'(s') = O(z|a,s') sum_s T(s'|s,a) b(s) / Pr(z | b, a)``: a product with ``T[a]`` (dense, or
+CSR for sparse models), a product with the column ``O[a][:, z]``, a normalization. A batch is
+grouped by action, so each group is one matrix product (BLAS, or a sparse product); a compiled
+kernel then applies each row's observation column and normalizes it in one pass, writing the
+rows back in place. Zero columns of ``O`` mark the observations an action cannot produce.
 """
 
 from __future__ import annotations
@@ -12,11 +12,12 @@ from __future__ import annotations
 import warnings
 from typing import Literal
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 
 from vigia.errors import ImpossibleObservationError, VigiaError
-from vigia.model import POMDP, Matrix
+from vigia.model import POMDP
 
 OnImpossible = Literal["raise", "predict"]
 
@@ -30,6 +31,25 @@ def describe_belief(model: POMDP, belief: np.ndarray, top: int = 3) -> str:
     """The ``top`` most likely states with their probabilities, e.g. ``RT_PP 0.62, PP 0.30``."""
     order = np.argsort(-belief, kind="stable")[:top]
     return ", ".join(f"{model.states[s]} {belief[s]:.3g}" for s in order if belief[s] > 0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _observe_and_normalize(predicted, columns, column_of, rows, out, failed):
+    """``out[rows[k]] = predicted[k] * columns[column_of[k]]``, normalized; ``failed[rows[k]]``
+    where that has no positive, finite sum (the row is then left untouched)."""
+    S = predicted.shape[1]
+    for k in range(predicted.shape[0]):
+        column = columns[column_of[k]]
+        total = 0.0
+        for s in range(S):
+            total += predicted[k, s] * column[s]
+        i = rows[k]
+        if total > 0.0 and total < np.inf:
+            scale = 1.0 / total
+            for s in range(S):
+                out[i, s] = predicted[k, s] * column[s] * scale
+        else:
+            failed[i] = True
 
 
 class BeliefUpdater:
@@ -51,32 +71,13 @@ class BeliefUpdater:
         self.on_impossible: OnImpossible = on_impossible
         self.num_states = model.num_states
         self.num_observations = model.num_observations
-        # joint[a][z] = T[a] * O[a][:, z] as a (S, S) matrix, None where z never follows a.
-        self._joint: list[list[Matrix | None]] = [
-            self._joint_matrices(model.T[a], model.O[a]) for a in range(model.num_actions)
-        ]
         # Sparse models multiply from the left by the transpose, which CSR does fastest.
         self._sparse = model.is_sparse
-        if self._sparse:
-            self._joint = [[None if m is None else sp.csr_array(m.T) for m in row]
-                           for row in self._joint]
-            self._transition = [sp.csr_array(sp.csr_array(t).T) for t in model.T]
-        else:
-            self._transition = [model.dense_T(a) for a in range(model.num_actions)]
-
-    @staticmethod
-    def _joint_matrices(T: Matrix, O: Matrix) -> list[Matrix | None]:
-        if sp.issparse(T) or sp.issparse(O):
-            Tc = sp.csc_array(T)
-            Od = sp.csc_array(O)
-            found: list[Matrix | None] = []
-            for z in range(O.shape[1]):
-                column = Od[:, [z]].toarray().ravel()
-                found.append(None if not column.any()
-                             else sp.csr_array(Tc @ sp.diags_array(column)))
-            return found
-        return [np.ascontiguousarray(T * O[:, z]) if O[:, z].any() else None
-                for z in range(O.shape[1])]
+        self._transition = [sp.csr_array(sp.csr_array(t).T) if self._sparse else
+                            model.dense_T(a) for a, t in enumerate(model.T)]
+        #: Row ``a * Z + z`` is the column ``O[a][:, z]``.
+        self._columns = np.ascontiguousarray(
+            np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]))
 
     # -- indices ---------------------------------------------------------------------------
 
@@ -136,15 +137,14 @@ class BeliefUpdater:
         ``observation`` (eq. 6); a new array."""
         a, z = self._action(action), self._observation(observation)
         self._check_shape(belief, 1)
-        m = self._joint[a][z]
-        if m is not None:
-            u = m @ belief if self._sparse else belief @ m
-            total = u.sum()
-            if total > 0.0:
-                u /= total
-                return u
-            if not np.isfinite(total):
-                raise VigiaError("belief has non-finite entries: " + repr(belief[:8]))
+        u = self._transition[a] @ belief if self._sparse else belief @ self._transition[a]
+        u *= self._columns[a * self.num_observations + z]
+        total = u.sum()
+        if total > 0.0:
+            u /= total
+            return u
+        if not np.isfinite(total):
+            raise VigiaError("belief has non-finite entries: " + repr(belief[:8]))
         return self._impossible(belief, a, z)
 
     def _impossible(self, belief: np.ndarray, a: int, z: int) -> np.ndarray:
@@ -178,31 +178,21 @@ class BeliefUpdater:
         if B and (actions.min() < 0 or actions.max() >= A or observations.min() < 0
                   or observations.max() >= Z):
             raise VigiaError(f"actions must lie in 0..{A - 1} and observations in 0..{Z - 1}")
-        out = np.empty_like(beliefs, dtype=np.float64)
-        impossible = np.zeros(B, dtype=bool)
-        keys = actions * Z + observations
-        order = np.argsort(keys, kind="stable")
-        sorted_keys = keys[order]
-        starts = np.flatnonzero(np.r_[True, sorted_keys[1:] != sorted_keys[:-1]])
-        for start, stop in zip(starts, np.r_[starts[1:], B], strict=True):
-            rows = order[start:stop]
-            a, z = divmod(int(sorted_keys[start]), Z)
-            m = self._joint[a][z]
-            if m is None:
-                impossible[rows] = True
-            elif self._sparse:
-                out[rows] = (m @ beliefs[rows].T).T
+        out = np.empty((B, self.num_states))
+        failed = np.zeros(B, dtype=bool)
+        order = np.argsort(actions, kind="stable")
+        bounds = np.r_[0, np.cumsum(np.bincount(actions, minlength=A))]
+        for a in np.flatnonzero(np.diff(bounds)):
+            rows = order[bounds[a]:bounds[a + 1]]
+            group = beliefs if rows.size == B else beliefs[rows]
+            if self._sparse:
+                predicted = np.ascontiguousarray((self._transition[a] @ group.T).T)
             else:
-                out[rows] = beliefs[rows] @ m
-        totals = out.sum(axis=1)
-        if not np.all(np.isfinite(totals)):
-            bad = int(np.flatnonzero(~np.isfinite(totals))[0])
-            raise VigiaError(f"belief {bad} of the batch has non-finite entries")
-        impossible |= ~(totals > 0.0)
-        if impossible.any():
-            totals[impossible] = 1.0
-            out[impossible] = 0.0
-        out /= totals[:, None]
-        for i in np.flatnonzero(impossible):
+                predicted = group @ self._transition[a]
+            _observe_and_normalize(predicted, self._columns, a * Z + observations[rows], rows,
+                                   out, failed)
+        for i in np.flatnonzero(failed):
+            if not np.all(np.isfinite(beliefs[i])):
+                raise VigiaError(f"belief {i} of the batch has non-finite entries")
             out[i] = self._impossible(beliefs[i], int(actions[i]), int(observations[i]))
         return out

@@ -5,8 +5,10 @@ policy are what MLS, AV, QMDP and the omniscient bound read. The stopping rule b
 with ``d = V_{k+1} - V_k`` and discount ``g < 1``, the optimal values lie in
 ``V_{k+1} + g/(1-g) [min d, max d]`` (MacQueen's bounds), so the midpoint of that interval is
 returned with ``error_bound = g/(1-g) (max d - min d) / 2`` and iteration stops once that is at
-most ``epsilon``. Sparse models stay sparse: the transitions of all actions are stacked into one
-``(A*S, S)`` CSR matrix and each sweep is one matrix-vector product.
+most ``epsilon``. Rounding sets a floor under any bound, about ``eps |V| / (1-g)`` with ``eps``
+the float64 precision (it matters for discounts near 1, such as 0.99999): ``error_bound``
+includes it, so it can exceed ``epsilon`` there. Sparse models stay sparse: the transitions of
+all actions are stacked into one ``(A*S, S)`` CSR matrix, and each sweep is one product.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from vigia.decision.base import first_best
 from vigia.errors import VigiaError
 from vigia.model import POMDP
 
+#: Relative rounding error per sweep, compounded by ``1 / (1 - g)`` into the error bound.
+ROUNDING = 8 * np.finfo(np.float64).eps
 #: With discount 1 there is no contraction; value iteration stops here at the latest.
 UNDISCOUNTED_ITERATION_CAP = 10_000
 
@@ -83,6 +87,7 @@ def value_iteration(model: POMDP, *, epsilon: float = 1e-6,
             error_bound = g / (1.0 - g) * (high - low) / 2.0
             if error_bound <= epsilon:
                 V = V + g / (1.0 - g) * (low + high) / 2.0
+                error_bound += ROUNDING * float(np.abs(V).max()) / (1.0 - g)
                 break
         elif float(np.abs(d).max()) <= epsilon:
             break
