@@ -26,6 +26,9 @@ from vigia.errors import ConfigError
 if TYPE_CHECKING:
     from vigia.supervisor.telemetry import Telemetry
 
+#: Times closer than this (seconds) are the same time: a bag stores nanoseconds, and sums of
+#: float ticks drift by far less, so a recorded run replays on the same ticks.
+TIME_RESOLUTION = 1e-6
 #: Telemetry more than this many seconds apart is a hole in the data (10 missed samples at 10 Hz).
 DEFAULT_MAX_GAP = 1.0
 
@@ -95,13 +98,13 @@ class Monitor(ABC):
             self.ignored["nan"] += 1
             return None
         if self._last_t is not None:
-            if sample.t == self._last_t:
+            if abs(sample.t - self._last_t) <= TIME_RESOLUTION:
                 self.ignored["duplicate"] += 1
                 return None
             if sample.t < self._last_t:
                 self.ignored["out_of_order"] += 1
                 return None
-            if sample.t - self._last_t > self.max_gap:
+            if sample.t - self._last_t > self.max_gap + TIME_RESOLUTION:
                 self.ignored["gap"] += 1
                 self._reset()
         self._last_t = sample.t

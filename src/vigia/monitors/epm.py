@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vigia.monitors.base import Monitor, Symptom, in_range
+from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, in_range
 from vigia.monitors.geometry import distance_to_go
 
 if TYPE_CHECKING:
@@ -57,10 +57,10 @@ class MotionProgressMonitor(Monitor):
             self._trail.clear()
             return None
         self._trail.append((s.t, to_go, max(s.v_cmd, 0.0), abs(s.v)))
-        while len(self._trail) > 2 and s.t - self._trail[1][0] >= self.window:
+        while len(self._trail) > 2 and s.t - self._trail[1][0] >= self.window - TIME_RESOLUTION:
             self._trail.popleft()
         span = s.t - self._trail[0][0]
-        if span < self.window:
+        if span < self.window - TIME_RESOLUTION:
             return None
         trail = np.array(self._trail)
         dts = np.diff(trail[:, 0])

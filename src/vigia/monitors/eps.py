@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from vigia.monitors.base import Monitor, Symptom, in_range
+from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, in_range
 
 if TYPE_CHECKING:
     from vigia.supervisor.telemetry import Telemetry
@@ -60,7 +60,7 @@ class ProgressMonitor(Monitor):
             self._base = (s.t, s.x, s.y)
             return None
         stuck = s.t - self._base[0]
-        if stuck <= self.time_allowance:
+        if stuck <= self.time_allowance + TIME_RESOLUTION:
             return None
         moved = math.hypot(s.x - self._base[1], s.y - self._base[2])
         return self.symptom(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from vigia.monitors.base import Monitor, Symptom, in_range
+from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, in_range
 from vigia.monitors.geometry import distance_to_go
 
 if TYPE_CHECKING:
@@ -56,7 +56,7 @@ class Watchdog(Monitor):
         t0, to_go0 = self._start
         allowed = self.factor * to_go0 / self.nominal_speed + self.slack
         elapsed = s.t - t0
-        if elapsed <= allowed:
+        if elapsed <= allowed + TIME_RESOLUTION:
             return None
         return self.symptom(
             s, f"{elapsed:.1f} s on a stretch of {to_go0:.2f} m that should take "

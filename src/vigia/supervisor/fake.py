@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 
 from vigia.errors import ConfigError
+from vigia.monitors.base import TIME_RESOLUTION
 from vigia.supervisor.clock import Clock
 from vigia.supervisor.telemetry import ActionOutcome, Telemetry
 
@@ -67,7 +68,8 @@ class FakeAdapter:
                 return []
             return [got] if isinstance(got, Telemetry) else list(got)
         out = []
-        while self._next < len(self._script) and self._script[self._next].t <= now:
+        due = now + TIME_RESOLUTION
+        while self._next < len(self._script) and self._script[self._next].t <= due:
             out.append(self._script[self._next])
             self._next += 1
         return out
@@ -85,7 +87,7 @@ class FakeAdapter:
         if not script:
             return ActionOutcome()
         seconds, outcome = script[min(self._starts[action], len(script)) - 1]
-        return outcome if now - self._started >= seconds - 1e-9 else None
+        return outcome if now - self._started >= seconds - TIME_RESOLUTION else None
 
     def stop(self) -> None:
         self._action = None

@@ -1,0 +1,184 @@
+"""Reading a rosbag2 recording (MCAP or sqlite3) into telemetry, with ``rosbags``.
+
+Each odometry message makes one :class:`~vigia.supervisor.Telemetry` sample: its pose and twist,
+the last command, plan and goal received before it (a message at the same timestamp as the
+odometry counts as before it). What cannot be read is an error that says what to do; what can be
+read only in part is a stated degradation, listed in :attr:`Recording.warnings`:
+
+- no command topic: ``v_cmd, w_cmd`` are ``nan``, so EPM ignores (and counts) every sample;
+- no plan or goal topic: ``path`` / ``goal`` stay ``None`` (EPS then judges by the command);
+- a topic of a type vigia does not read: listed in :attr:`Recording.skipped`;
+- stamps that jump forward by more than ``max_gap``: listed, and the monitors restart there;
+- stamps that go back by more than ``max_backwards``: an error (two clocks mixed), unless the
+  replay uses the bag's log times (``time="log"``); smaller steps back are late messages,
+  counted by the monitors as out of order.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import struct
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.errors import ReaderError
+from tqdm import tqdm
+
+from vigia.errors import VigiaError, did_you_mean
+from vigia.monitors.base import DEFAULT_MAX_GAP
+from vigia.ros import messages as m
+from vigia.supervisor.telemetry import Telemetry
+
+TimeSource = Literal["header", "log"]
+#: The topics vigia writes about its own run (read back to replay a recorded run exactly).
+VIGIA_RUN, VIGIA_STEP, VIGIA_END = "/vigia/run", "/vigia/step", "/vigia/end"
+
+
+class BagError(VigiaError):
+    """A recording that cannot be read as robot telemetry."""
+
+
+@dataclass(frozen=True)
+class Topics:
+    """Where the telemetry is; the defaults are the topic names of Nav2."""
+
+    odom: str = "/odom"
+    cmd_vel: str = "/cmd_vel"
+    plan: str = "/plan"
+    goal: str = "/goal_pose"
+
+    def expected_types(self) -> dict[str, tuple[str, ...]]:
+        return {self.odom: (m.ODOMETRY,), self.cmd_vel: (m.TWIST, m.TWIST_STAMPED),
+                self.plan: (m.PATH,), self.goal: (m.POSE_STAMPED,),
+                VIGIA_RUN: (m.STRING,), VIGIA_STEP: (m.STRING,), VIGIA_END: (m.STRING,)}
+
+
+#: Nav2's topic names.
+NAV2_TOPICS = Topics()
+
+
+@dataclass(frozen=True, eq=False)
+class Recording:
+    """A bag read as telemetry, with what vigia recorded about its own run when it is there."""
+
+    path: Path
+    samples: tuple[Telemetry, ...]
+    #: Messages read per topic.
+    counts: dict[str, int]
+    #: Topics left unread and why.
+    skipped: dict[str, str]
+    warnings: tuple[str, ...]
+    #: vigia's records of a run it recorded (``run`` header, ``step`` records, ``end`` summary).
+    run: dict[str, Any] | None = None
+    steps: tuple[dict[str, Any], ...] = ()
+    end: dict[str, Any] | None = field(default=None)
+
+
+def read_bag(path: str | Path, *, topics: Topics = NAV2_TOPICS, time: TimeSource = "header",
+             max_backwards: float = 0.5, max_gap: float = DEFAULT_MAX_GAP) -> Recording:
+    """The telemetry in the rosbag2 at ``path`` (a bag folder, or its ``.mcap``/``.db3`` file)."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag (give the bag's folder or its .mcap/.db3 file)")
+    try:
+        with Reader(path) as reader:
+            return _read(reader, path, topics, time, max_backwards, max_gap)
+    except (ReaderError, sqlite3.Error, struct.error, EOFError, OSError, ValueError,
+            AssertionError, KeyError) as error:
+        raise BagError(f"{path}: cannot read the bag: {type(error).__name__}: {error} (is it "
+                       "truncated or still being written? `ros2 bag reindex` can rebuild the "
+                       "metadata of a bag that was cut short)") from None
+
+
+def _read(reader: Reader, path: Path, topics: Topics, time: TimeSource, max_backwards: float,
+          max_gap: float) -> Recording:
+    expected = topics.expected_types()
+    present = {c.topic: c.msgtype for c in reader.connections}
+    if topics.odom not in present:
+        odometry = [t for t, kind in present.items() if kind == m.ODOMETRY]
+        hint = (f"; odometry is on {', '.join(odometry)}: pass --odom TOPIC" if odometry
+                else "; it holds no nav_msgs/msg/Odometry at all")
+        raise BagError(f"{path}: no odometry topic {topics.odom!r}"
+                       f"{did_you_mean(topics.odom, present)}{hint}; its topics: "
+                       f"{', '.join(sorted(present)) or 'none'}")
+    skipped, warnings = {}, []
+    wanted = []
+    for c in reader.connections:
+        if c.topic not in expected:
+            skipped[c.topic] = f"{c.msgtype}: not a topic vigia reads"
+        elif c.msgtype not in expected[c.topic]:
+            raise BagError(f"{path}: topic {c.topic} has type {c.msgtype}, expected "
+                           f"{' or '.join(expected[c.topic])}: record that type there, or "
+                           "name the right topic (--odom, --cmd-vel, --plan, --goal)")
+        else:
+            wanted.append(c)
+    for label, topic in (("command", topics.cmd_vel), ("plan", topics.plan),
+                         ("goal", topics.goal)):
+        if topic not in present:
+            warnings.append(f"no {label} topic {topic!r}"
+                            f"{did_you_mean(topic, present)}: {_MISSING[label]}")
+    events = []
+    counts: Counter[str] = Counter()
+    total = sum(c.msgcount for c in wanted)
+    for order, (c, log_ns, raw) in enumerate(tqdm(
+            reader.messages(connections=wanted), total=total, desc=f"reading {path.name}",
+            unit="msg", disable=None, leave=False)):
+        counts[c.topic] += 1
+        msg = m.TYPESTORE.deserialize_cdr(raw, c.msgtype)
+        events.append((log_ns, c.topic == topics.odom, order, c.topic, msg))
+    if not counts[topics.odom]:
+        raise BagError(f"{path}: topic {topics.odom} holds no messages")
+    events.sort(key=lambda e: e[:3])
+    samples = _telemetry(events, topics, time, path, max_backwards, max_gap, warnings)
+    vigia = {topic: [json.loads(e[4].data) for e in events if e[3] == topic]
+             for topic in (VIGIA_RUN, VIGIA_STEP, VIGIA_END)}
+    return Recording(path, tuple(samples), dict(counts), skipped, tuple(warnings),
+                     (vigia[VIGIA_RUN] or [None])[0], tuple(vigia[VIGIA_STEP]),
+                     (vigia[VIGIA_END] or [None])[0])
+
+
+_MISSING = {
+    "command": "the commanded speed is unknown (nan), so EPM cannot judge and counts every "
+               "sample as nan",
+    "plan": "no path: progress is measured straight to the goal",
+    "goal": "no goal: EPS expects progress only while the robot is commanded to move",
+}
+
+
+def _telemetry(events: list[tuple[int, bool, int, str, Any]], topics: Topics, time: TimeSource,
+               path: Path, max_backwards: float, max_gap: float, warnings: list[str]
+               ) -> list[Telemetry]:
+    cmd: tuple[float, float] = (float("nan"), float("nan"))
+    plan, goal = None, None
+    samples: list[Telemetry] = []
+    latest, jumps = None, []
+    for log_ns, is_odom, _, topic, msg in events:
+        if topic == topics.cmd_vel:
+            twist = msg.twist if hasattr(msg, "twist") else msg
+            cmd = (twist.linear.x, twist.angular.z)
+        elif topic == topics.plan:
+            plan = m.path_points(msg)
+        elif topic == topics.goal:
+            goal = (msg.pose.position.x, msg.pose.position.y)
+        elif is_odom:
+            t = m.seconds(msg.header.stamp) if time == "header" else log_ns * 1e-9
+            if latest is not None and t < latest - max_backwards:
+                raise BagError(
+                    f"{path}: the stamps of {topic} jump back {latest - t:.3f} s at log time "
+                    f"{log_ns * 1e-9:.3f} s (from {latest:.3f} s to {t:.3f} s): the recording "
+                    "mixes two clocks; replay it by the bag's log times (--time log)")
+            if latest is not None and t - latest > max_gap:
+                jumps.append(f"{latest:.3f} s -> {t:.3f} s")
+            latest = t if latest is None else max(latest, t)
+            pose, twist = msg.pose.pose, msg.twist.twist
+            samples.append(Telemetry(t, pose.position.x, pose.position.y, m.yaw(pose.orientation),
+                                     twist.linear.x, twist.angular.z, cmd[0], cmd[1], plan, goal))
+    if jumps:
+        warnings.append(f"{len(jumps)} forward jump(s) of the clock longer than {max_gap:g} s "
+                        f"({'; '.join(jumps[:3])}{', ...' if len(jumps) > 3 else ''}): the "
+                        "monitors restart after each")
+    return samples
