@@ -5,10 +5,13 @@ as *phases*. In each phase it says, for every action the supervisor may take, wh
 observation the world returns (``FP = "EPM"``) and, optionally, which phase follows
 (``NP = { observe = "ALT", then = "free" }``). The decisor is not scripted: it picks each action
 from the exact belief, so a script is a test of the model and the decisor together. ``expect``,
-when given, is the action sequence the run should show (the paper's, for the shipped scripts)::
+when given, is the action sequence the run should show under ``decisor`` (default MLS; the
+paper's sequences, for the shipped scripts). An action that can observe nothing (RL, MA, SH, GU
+in the robot model) returns ``none`` unless the phase says otherwise::
 
     description = "A corridor on the planned path is blocked."
     steps = 6
+    decisor = "MLS"
     expect = ["FP", "FP", "GO", "NP", "FP", "FP"]
 
     [phases.blocked]        # the first phase is where the run starts
@@ -60,6 +63,8 @@ class Script:
     steps: int
     phases: dict[str, dict[str, Outcome]]
     expect: tuple[str, ...] | None = None
+    #: The strategy ``expect`` is for.
+    decisor: str = "MLS"
 
     @property
     def first_phase(self) -> str:
@@ -111,7 +116,7 @@ def parse_script(text: str, source: str) -> Script:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{source}: not valid TOML: {error}") from None
-    known = {"description", "steps", "expect", "phases"}
+    known = {"description", "steps", "decisor", "expect", "phases"}
     for key in data:
         if key not in known:
             raise ConfigError(f"{source}: unknown key {key!r}; a script has {sorted(known)}")
@@ -136,9 +141,12 @@ def parse_script(text: str, source: str) -> Script:
                 raise ConfigError(f"{source}: phases.{phase}.{action} goes to phase "
                                   f"{outcome.then!r}, which the script does not define "
                                   f"(phases: {', '.join(phases)})")
+    decisor = data.get("decisor", "MLS")
+    if not isinstance(decisor, str):
+        raise ConfigError(f"{source}: 'decisor' must be a strategy name, found {decisor!r}")
     description = str(data.get("description", ""))
     return Script(Path(source).stem if source.endswith(".toml") else source, description, steps,
-                  phases, tuple(expect) if expect is not None else None)
+                  phases, tuple(expect) if expect is not None else None, decisor)
 
 
 def _outcome(value: object, where: str) -> Outcome:
@@ -159,6 +167,12 @@ def _observation(model: POMDP, name: str, where: str) -> int:
         raise ConfigError(f"{where}: {error}") from None
 
 
+def _only_outcome(model: POMDP, action: int) -> Outcome | None:
+    """The one observation ``action`` can produce, when it can produce only one (eq. 5)."""
+    possible = np.flatnonzero(np.asarray(model.O[action].sum(axis=0)).ravel() > 0)
+    return Outcome(model.observations[possible[0]]) if possible.size == 1 else None
+
+
 def replay(script: Script, model: POMDP, decisor: Decisor) -> list[Step]:
     """Run ``script`` on ``model``: the decisor acts from the exact belief, the script answers."""
     updater = BeliefUpdater(model)
@@ -168,7 +182,7 @@ def replay(script: Script, model: POMDP, decisor: Decisor) -> list[Step]:
     for index in range(1, script.steps + 1):
         decision = decisor.decide(belief)
         action = model.actions[decision.action]
-        outcome = script.phases[phase].get(action)
+        outcome = script.phases[phase].get(action) or _only_outcome(model, decision.action)
         where = f"script {script.name}, step {index}, phase {phase}"
         if outcome is None:
             raise ConfigError(f"{where}: the decisor chose {action} ({decision.reason}), and the "

@@ -8,27 +8,40 @@ or plain by its content (:func:`vigia.formats.factored.is_factored`), never by i
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from vigia.errors import VigiaError
 from vigia.model import POMDP
 
+if TYPE_CHECKING:
+    from vigia.model.factored import FactoredModel
 
-def load_model(spec: str | Path | None = None) -> POMDP:
-    """The model ``spec`` names: ``None`` or ``"robot"`` (the embedded robot model), or a file."""
-    if spec is None or str(spec) == "robot":
-        from vigia.model.robot import robot_model
+#: The names of the embedded models.
+EMBEDDED = ("robot",)
 
-        return robot_model()
+
+def load_factored(spec: str | Path | None = None) -> FactoredModel | None:
+    """The factored model ``spec`` names (as :func:`load_model`), or ``None`` for a plain file."""
     from vigia.formats.factored import is_factored, parse_factored
 
+    if spec is None or str(spec) in EMBEDDED:
+        from vigia.model.robot import robot_factored
+
+        return robot_factored()
     path = Path(spec)
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as error:
         raise VigiaError(f"cannot read the model {path}: {error.strerror or error}; give a "
-                         "file path or 'robot' for the embedded model") from None
-    if is_factored(text):
-        return parse_factored(text, source=str(path)).compile()
+                         f"model file or an embedded model ({', '.join(EMBEDDED)})") from None
+    return parse_factored(text, source=str(path)) if is_factored(text) else None
+
+
+def load_model(spec: str | Path | None = None) -> POMDP:
+    """The model ``spec`` names: ``None`` or ``"robot"`` (the embedded robot model), or a file."""
+    factored = load_factored(spec)
+    if factored is not None:
+        return factored.compile()
     from vigia.formats.cassandra import read_pomdp
 
-    return read_pomdp(path)
+    return read_pomdp(Path(spec))  # type: ignore[arg-type]

@@ -58,8 +58,7 @@ _PLAIN = ("states", "observations", "T", "O", "R")
 def is_factored(text: str) -> bool:
     """Whether ``text`` is a factored file: its first ``states:`` / ``components:`` /
     ``component:`` statement is one of the latter two (a plain file must declare ``states:``)."""
-    tokens = list(tokenize(text))
-    for tok, after in pairwise(tokens):
+    for tok, after in pairwise(tokenize(text)):
         if after.text == ":" and tok.text in ("states", "components", "component"):
             return tok.text != "states"
     return False

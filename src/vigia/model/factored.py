@@ -290,7 +290,7 @@ class FactoredModel:
             elif comp.is_binary and len(given) == 1:
                 given = [1.0 - given[0], given[0]]
             marginals.append(np.asarray(given, dtype=np.float64)[None, :])
-        return _product(marginals)[0]
+        return _product(marginals, 1)[0]
 
     def compile(self) -> POMDP:
         """The flat POMDP, exactly: ``T[a][s,s'] = prod_k P_k``, ``O[a][s',z] = prod_j Q_j``."""
@@ -298,12 +298,13 @@ class FactoredModel:
         if cached is not None:
             return cached  # type: ignore[return-value]
         n, m = len(self.components), len(self.observation_components)
+        S = self.num_states
         T = tuple(
-            choose_storage(_product([self.component_transitions(a, k) for k in range(n)]))
+            choose_storage(_product([self.component_transitions(a, k) for k in range(n)], S))
             for a in self.actions
         )
         O = tuple(
-            choose_storage(_product([self.component_observations(a, j) for j in range(m)]))
+            choose_storage(_product([self.component_observations(a, j) for j in range(m)], S))
             for a in self.actions
         )
         model = POMDP(
@@ -342,10 +343,10 @@ def _joint_names(
     return tuple(names)
 
 
-def _product(factors: Sequence[np.ndarray]) -> np.ndarray:
-    """Row-wise outer product of ``(S, K_k)`` factors, the first factor least significant."""
-    out = factors[-1]
-    for f in reversed(factors[:-1]):
+def _product(factors: Sequence[np.ndarray], rows: int) -> np.ndarray:
+    """Row-wise outer product of ``(rows, K_k)`` factors, the first one least significant."""
+    out = np.ones((rows, 1))
+    for f in reversed(factors):
         out = (out[:, :, None] * f[:, None, :]).reshape(out.shape[0], -1)
     return out
 
