@@ -32,12 +32,22 @@ class Token:
         return f"{self.text!r}"
 
 
+def normalize_newlines(text: str) -> str:
+    """``text`` with CRLF and CR line ends made LF; columns stay where they were."""
+    return text.replace("\r\n", "\n").replace("\r", "\n")
+
+
+def tokenize_line(line: str, lineno: int) -> Iterator[Token]:
+    """Yield the tokens of one line (without its line end), a comment dropped."""
+    code = line.split("#", 1)[0]
+    for m in _TOKEN.finditer(code):
+        yield Token(m.group(), lineno, m.start() + 1)
+
+
 def tokenize(text: str) -> Iterator[Token]:
-    """Yield the tokens of ``text`` in order, comments dropped."""
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        code = line.split("#", 1)[0]
-        for m in _TOKEN.finditer(code):
-            yield Token(m.group(), lineno, m.start() + 1)
+    """Yield the tokens of ``text`` in order, comments dropped; only line ends start lines."""
+    for lineno, line in enumerate(normalize_newlines(text).split("\n"), start=1):
+        yield from tokenize_line(line, lineno)
 
 
 class Cursor:
@@ -47,6 +57,8 @@ class Cursor:
         self.tokens = list(tokens)
         self.i = 0
         self.source = source
+        if "\r" in text:
+            text = normalize_newlines(text)
         self._end_line = max(1, text.count("\n") + 1) if text else (
             self.tokens[-1].line if self.tokens else 1)
 
