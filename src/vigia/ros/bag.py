@@ -8,6 +8,7 @@ read only in part is a stated degradation, listed in :attr:`Recording.warnings`:
 - no command topic: ``v_cmd, w_cmd`` are ``nan``, so EPM ignores (and counts) every sample;
 - no plan or goal topic: ``path`` / ``goal`` stay ``None`` (EPS then judges by the command);
 - a topic of a type vigia does not read: listed in :attr:`Recording.skipped`;
+- fewer messages than the bag's metadata lists (a cut file that still opens): listed;
 - stamps that jump forward by more than ``max_gap``: listed, and the monitors restart there;
 - stamps that go back by more than ``max_backwards``: an error (two clocks mixed), unless the
   replay uses the bag's log times (``time="log"``); smaller steps back are late messages,
@@ -132,6 +133,10 @@ def _read(reader: Reader, path: Path, topics: Topics, time: TimeSource, max_back
         events.append((log_ns, c.topic == topics.odom, order, c.topic, msg))
     if not counts[topics.odom]:
         raise BagError(f"{path}: topic {topics.odom} holds no messages")
+    short = {c.topic: c.msgcount - counts[c.topic] for c in wanted if counts[c.topic] < c.msgcount}
+    if short:
+        warnings.append("fewer messages than the metadata lists (the bag was cut short?): "
+                        + ", ".join(f"{t} {n} missing" for t, n in sorted(short.items())))
     events.sort(key=lambda e: e[:3])
     samples = _telemetry(events, topics, time, path, max_backwards, max_gap, warnings)
     vigia = {topic: [json.loads(e[4].data) for e in events if e[3] == topic]

@@ -23,7 +23,8 @@ class FakeAdapter:
     """An :class:`~vigia.supervisor.Adapter` that plays a script on a shared clock.
 
     ``telemetry`` is either a list of samples, each delivered at the first poll at or after its
-    ``t`` (in list order, so a test can feed duplicated or out-of-order samples), or a function
+    ``t`` (in list order, so a test can feed duplicated or out-of-order samples; one with a nan
+    time goes out when its turn comes), or a function
     ``f(t, action)`` called at every poll. ``outcomes`` is either a mapping from an action to
     ``(seconds, outcome)`` pairs, the n-th start of that action getting the n-th pair (the last
     one repeating; an action not listed completes at its first poll with no components), or a
@@ -69,7 +70,8 @@ class FakeAdapter:
             return [got] if isinstance(got, Telemetry) else list(got)
         out = []
         due = now + TIME_RESOLUTION
-        while self._next < len(self._script) and self._script[self._next].t <= due:
+        # "not later than due" rather than "<= due": a sample whose time is nan goes out at once
+        while self._next < len(self._script) and not self._script[self._next].t > due:
             out.append(self._script[self._next])
             self._next += 1
         return out
