@@ -1,0 +1,216 @@
+"""The seven actions of the paper's Table 2 as bench behaviors, one class each.
+
+A behavior is made when its action starts and gives the drive command of every simulation step
+until it sets :attr:`Behavior.outcome` (Follow Path never does: it lasts as long as the supervisor
+keeps choosing it). Durations are the bench's, chosen to be near what the actions take on an
+indoor robot and listed in :class:`BehaviorSpec`.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from vigia.bench.controller import HEADINGS, PathFollower, free_distance
+from vigia.monitors.geometry import wrap_angle
+from vigia.supervisor.telemetry import ActionOutcome
+
+if TYPE_CHECKING:
+    from vigia.bench.world import BenchWorld
+
+Command = tuple[float, float]
+STOP: Command = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class BehaviorSpec:
+    """Timing and geometry of the recovery actions."""
+
+    #: Go Opening: squeeze past with smaller margins for at most ``go_time`` s; through once
+    #: ``go_pass`` m further along the path.
+    go_time: float = 12.0
+    go_pass: float = 1.0
+    go_speed: float = 0.2
+    #: New Path: thinking time, and the disc marked blocked ahead on the path.
+    replan_time: float = 2.0
+    block_ahead: float = 0.4
+    block_radius: float = 0.8
+    relocalize_time: float = 3.0
+    #: Move Away: back off this far, then turn away this much towards the freer side.
+    back_off: float = 0.6
+    turn_away: float = math.radians(90)
+    #: Send Help: how long until someone comes and clears a hardware fault.
+    help_delay: float = 20.0
+    give_up_time: float = 1.0
+
+
+class Behavior(ABC):
+    """One action being carried out; ``outcome`` is set when it is done."""
+
+    action: ClassVar[str]
+
+    def __init__(self, world: BenchWorld) -> None:
+        self.world = world
+        self.spec = world.behavior_spec
+        self.started = world.time
+        self.outcome: ActionOutcome | None = None
+
+    @property
+    def elapsed(self) -> float:
+        return self.world.time - self.started
+
+    def finish(self, note: str, *components: str) -> Command:
+        self.outcome = ActionOutcome(frozenset(components), note)
+        return STOP
+
+    @abstractmethod
+    def command(self) -> Command:
+        """The drive command for the next simulation step."""
+
+
+class FollowPath(Behavior):
+    """FP: follow the plan to the current goal; close the task on arrival, take the next."""
+
+    action = "FP"
+
+    def command(self) -> Command:
+        world, nav = self.world, self.world.nav
+        if nav.done:
+            return STOP
+        if nav.arrived():
+            world.end_task("reached" if world.truly_at_goal() else "wrong-place")
+            return STOP
+        if nav.path is None and not nav.replan():
+            return STOP
+        assert nav.path is not None
+        return nav.follower.command(nav.pose, nav.path, world.points, world.time)
+
+
+class GoOpening(Behavior):
+    """GO: squeeze through an opening the controller's margins refuse; BO once past it."""
+
+    action = "GO"
+
+    def __init__(self, world: BenchWorld) -> None:
+        super().__init__(world)
+        robot = world.robot_spec
+        controller = replace(world.nav.follower.spec, room=0.4, slow_distance=0.5,
+                             stop_distance=0.05)
+        self.squeeze = PathFollower(replace(robot, max_speed=self.spec.go_speed), controller)
+        self.squeeze.half_width = robot.radius + 0.01
+        self.start_to_go = world.nav.to_go()
+
+    def command(self) -> Command:
+        nav, spec = self.world.nav, self.spec
+        if nav.path is None or nav.done:
+            return self.finish("no path to go along")
+        gained = self.start_to_go - nav.to_go()
+        if gained >= spec.go_pass:
+            return self.finish(f"through the opening: {gained:.2f} m further along the path",
+                               "BO")
+        if self.elapsed >= spec.go_time:
+            return self.finish(f"no way through: {gained:.2f} m gained in {spec.go_time:g} s")
+        return self.squeeze.command(nav.pose, nav.path, self.world.points, self.world.time)
+
+
+class NewPath(Behavior):
+    """NP: mark what the robot met ahead on its path as blocked and plan around it; ALT if a
+    route exists (the old plan is kept when none does)."""
+
+    action = "NP"
+
+    def command(self) -> Command:
+        if self.elapsed < self.spec.replan_time:
+            return STOP
+        nav, spec = self.world.nav, self.spec
+        ahead = self.world.point_ahead(spec.block_ahead + spec.block_radius)
+        nav.planner.mark_blocked(*ahead, spec.block_radius)
+        old = nav.path
+        if nav.replan():
+            return self.finish(f"new route of {nav.to_go():.1f} m around ({ahead[0]:.1f}, "
+                               f"{ahead[1]:.1f})", "ALT")
+        nav.path = old
+        return self.finish(f"no route around ({ahead[0]:.1f}, {ahead[1]:.1f})")
+
+
+class Relocalize(Behavior):
+    """RL: stand still while another method (a global localization) finds the robot."""
+
+    action = "RL"
+
+    def command(self) -> Command:
+        if self.elapsed < self.spec.relocalize_time:
+            return STOP
+        before = self.world.localization_error()
+        self.world.nav.localizer.relocalize(self.world.sim.pose)
+        self.world.nav.replan()
+        return self.finish(f"relocalized (the estimate was {before[0]:.2f} m, "
+                           f"{math.degrees(before[1]):.0f} deg off)")
+
+
+class MoveAway(Behavior):
+    """MA: back off, then turn away towards the freer side."""
+
+    action = "MA"
+
+    def __init__(self, world: BenchWorld) -> None:
+        super().__init__(world)
+        self.origin = world.sim.pose
+        self.heading: float | None = None
+
+    def command(self) -> Command:
+        world, spec = self.world, self.spec
+        pose = world.sim.pose  # odometry over a metre is as good as the truth
+        backed = math.hypot(*(pose[:2] - self.origin[:2]))
+        if self.heading is None:
+            if backed < spec.back_off and self.elapsed < 2 * spec.back_off / 0.2:
+                return -0.2, 0.0
+            room = free_distance(world.points, HEADINGS, world.robot_spec.radius + 0.05,
+                                 world.robot_spec.lidar_range)
+            left, right = room[HEADINGS > 0].mean(), room[HEADINGS < 0].mean()
+            self.heading = pose[2] + math.copysign(spec.turn_away, left - right)
+        error = wrap_angle(self.heading - pose[2])
+        if abs(error) < 0.05 or self.elapsed > 15.0:
+            return self.finish(f"backed off {backed:.2f} m and turned "
+                               f"{'left' if self.heading > pose[2] else 'right'}")
+        turn = world.robot_spec.max_turn
+        return 0.0, float(np.clip(2.0 * error, -turn, turn))
+
+
+class SendHelp(Behavior):
+    """SH: call for assistance and wait; whoever comes repairs a hardware fault."""
+
+    action = "SH"
+
+    def command(self) -> Command:
+        if self.elapsed < self.spec.help_delay:
+            return STOP
+        repaired = self.world.repair()
+        return self.finish(f"help came after {self.spec.help_delay:g} s"
+                           + (f" and repaired {repaired}" if repaired else ", nothing to repair"))
+
+
+class GiveUp(Behavior):
+    """GU: abandon the current task and take the next one."""
+
+    action = "GU"
+
+    def command(self) -> Command:
+        if self.elapsed < self.spec.give_up_time:
+            return STOP
+        nav = self.world.nav
+        if nav.done:
+            return self.finish("no task to give up")
+        place = nav.goals[nav.index][0]
+        self.world.end_task("abandoned")
+        return self.finish(f"gave up the task to {place!r}")
+
+
+BEHAVIORS: dict[str, type[Behavior]] = {
+    cls.action: cls
+    for cls in (FollowPath, NewPath, Relocalize, GoOpening, MoveAway, SendHelp, GiveUp)
+}

@@ -1,0 +1,131 @@
+"""The reactive controller: pure pursuit along the plan, steering and slowing by the lidar.
+
+Like Nav2's controller server with its collision monitor: it follows a lookahead point on the
+path; among the headings it could take it picks the one nearest that point with room ahead (a
+vector-field-histogram choice); the forward speed falls with the room left straight ahead and is
+zero inside ``stop_distance``. When nothing ahead has room and the robot is at the obstacle, it
+*hunts*: it turns to the freest heading all round, drives ``hunt_distance`` that way, and tries
+the path again, so a blocked corridor makes it wander to and fro in front of the blockage. An
+obstacle the lidar cannot see it drives into.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vigia.bench.simulation import RobotSpec
+from vigia.monitors.geometry import wrap_angle
+
+#: Headings the controller considers, in the robot frame; and all round, for hunting.
+HEADINGS = np.radians(np.arange(-90.0, 90.1, 5.0))
+ALL_ROUND = np.radians(np.arange(-180.0, 180.0, 15.0))
+
+
+def scan_points(angles: np.ndarray, ranges: np.ndarray, range_max: float) -> np.ndarray:
+    """The lidar's hits ``(N, 2)`` in the robot frame (beams that hit nothing left out)."""
+    hit = ranges < range_max - 1e-6
+    return np.column_stack((ranges[hit] * np.cos(angles[hit]), ranges[hit] * np.sin(angles[hit])))
+
+
+def free_distance(points: np.ndarray, headings: np.ndarray, half_width: float,
+                  horizon: float) -> np.ndarray:
+    """For each heading, how far a body ``2 * half_width`` wide can drive before a hit point."""
+    if len(points) == 0:
+        return np.full(len(headings), horizon)
+    ux, uy = np.cos(headings)[:, None], np.sin(headings)[:, None]
+    along = points[:, 0] * ux + points[:, 1] * uy
+    lateral = np.abs(points[:, 1] * ux - points[:, 0] * uy)
+    blocking = (along > 0) & (lateral < half_width)
+    reach = along - np.sqrt(np.clip(half_width**2 - lateral**2, 0.0, None))
+    return np.clip(np.where(blocking, reach, horizon).min(axis=1), 0.0, horizon)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    lookahead: float = 0.8
+    #: Room wanted in a heading before the controller takes it.
+    room: float = 1.0
+    slow_distance: float = 1.2
+    stop_distance: float = 0.3
+    turn_gain: float = 2.0
+    #: Above this bearing to the lookahead point the robot turns in place.
+    turn_in_place: float = math.radians(60)
+    goal_tolerance: float = 0.25
+    hunt_distance: float = 0.8
+    hunt_speed: float = 0.3
+    hunt_time: float = 8.0
+
+
+@dataclass
+class _Hunt:
+    heading: float
+    start: np.ndarray
+    until: float
+
+
+class PathFollower:
+    """Computes ``(v, w)`` from the estimated pose, the plan and the scan, one step at a time."""
+
+    def __init__(self, robot: RobotSpec, spec: ControllerSpec) -> None:
+        self.robot, self.spec = robot, spec
+        self.half_width = robot.radius + 0.05
+        self._index = 0
+        self._hunt: _Hunt | None = None
+
+    def reset(self) -> None:
+        """Forget the progress along the path and any hunt (a new path, a recovery)."""
+        self._index = 0
+        self._hunt = None
+
+    def lookahead_point(self, pose: np.ndarray, path: np.ndarray) -> np.ndarray:
+        """The first path point ``lookahead`` beyond the nearest one (searching forwards only)."""
+        window = path[self._index:self._index + 60]
+        near = self._index + int(np.argmin(np.hypot(*(window - pose[:2]).T)))
+        self._index = near
+        ahead = np.hypot(*(path[near:] - pose[:2]).T)
+        beyond = np.flatnonzero(ahead >= self.spec.lookahead)
+        return path[near + int(beyond[0])] if beyond.size else path[-1]
+
+    def command(self, pose: np.ndarray, path: np.ndarray, points: np.ndarray, t: float
+                ) -> tuple[float, float]:
+        """The command at time ``t`` for the robot at ``pose`` with lidar hits ``points``."""
+        spec, robot = self.spec, self.robot
+        if self._hunt is not None:
+            hunt = self._hunt
+            if t < hunt.until and math.hypot(*(pose[:2] - hunt.start[:2])) < spec.hunt_distance:
+                return self._drive(wrap_angle(hunt.heading - pose[2]), spec.hunt_speed, points)
+            self._hunt = None
+        target = self.lookahead_point(pose, path)
+        to_goal = math.hypot(*(path[-1] - pose[:2]))
+        bearing = wrap_angle(math.atan2(target[1] - pose[1], target[0] - pose[0]) - pose[2])
+        if abs(bearing) > spec.turn_in_place:
+            return 0.0, math.copysign(0.8 * robot.max_turn, bearing)
+        room = free_distance(points, HEADINGS, self.half_width, robot.lidar_range)
+        wanted = min(spec.room, max(to_goal, 0.3))
+        open_ = np.flatnonzero(room >= wanted)
+        if open_.size:
+            heading = float(HEADINGS[open_[np.argmin(np.abs(HEADINGS[open_] - bearing))]])
+        else:
+            heading = float(HEADINGS[np.argmax(room)])
+            if self._ahead(points) < spec.stop_distance + 0.1:
+                around = free_distance(points, ALL_ROUND, self.half_width, robot.lidar_range)
+                self._hunt = _Hunt(pose[2] + float(ALL_ROUND[np.argmax(around)]), pose.copy(),
+                                   t + spec.hunt_time)
+        return self._drive(heading, min(robot.max_speed, max(0.6 * to_goal, 0.05)), points)
+
+    def _ahead(self, points: np.ndarray) -> float:
+        return float(free_distance(points, np.zeros(1), self.half_width,
+                                   self.robot.lidar_range)[0])
+
+    def _drive(self, heading: float, speed: float, points: np.ndarray) -> tuple[float, float]:
+        """Turn towards ``heading`` (robot frame), forward at up to ``speed`` as room allows."""
+        spec, turn = self.spec, self.robot.max_turn
+        w = float(np.clip(spec.turn_gain * heading, -turn, turn))
+        if abs(heading) > spec.turn_in_place:
+            return 0.0, w
+        room = (self._ahead(points) - spec.stop_distance) / (spec.slow_distance
+                                                             - spec.stop_distance)
+        return speed * float(np.clip(room, 0.0, 1.0)) * max(0.0, math.cos(heading)), w

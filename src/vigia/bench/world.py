@@ -1,0 +1,162 @@
+"""One bench run's world: the simulation, the robot's navigation, the scenario's faults, the log.
+
+:meth:`BenchWorld.step` is one fixed simulation step: the running behavior's command goes
+through the (possibly faulty) motors into IR-SIM, odometry updates the estimate, the lidar is read
+and a telemetry sample is taken. Everything random comes from the one Generator it is given.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vigia.bench.behaviors import BEHAVIORS, STOP, Behavior
+from vigia.bench.controller import PathFollower, scan_points
+from vigia.bench.localization import Localizer
+from vigia.bench.navigation import Navigation
+from vigia.bench.planner import GridPlanner
+from vigia.bench.scenario import Fault, Scenario
+from vigia.bench.simulation import Simulation
+from vigia.errors import UnknownNameError
+from vigia.supervisor.telemetry import Telemetry
+
+#: How near the true goal the robot must be for a task to count as reached.
+REACHED = 0.5
+#: The base's bumper reflex, whatever the navigation commands: on contact it holds the robot
+#: still for ``BUMPER_HOLD`` s (a safety stop), then backs off at ``BACK_OFF_SPEED`` for
+#: ``BACK_OFF_TIME`` s and hands control back.
+BUMPER_HOLD, BACK_OFF_TIME, BACK_OFF_SPEED = 8.0, 2.0, 0.15
+
+
+@dataclass
+class RunLog:
+    """What the figure and the scores need: poses per step, and the actions' starts."""
+
+    t: list[float] = field(default_factory=list)
+    truth: list[np.ndarray] = field(default_factory=list)
+    estimate: list[np.ndarray] = field(default_factory=list)
+    actions: list[tuple[float, str, np.ndarray]] = field(default_factory=list)
+    events: list[tuple[float, str, np.ndarray]] = field(default_factory=list)
+
+
+class BenchWorld:
+    """A scenario being run: call :meth:`start` with an action, then :meth:`advance_to`."""
+
+    def __init__(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        self.scenario, self.rng = scenario, rng
+        self.robot_spec, self.behavior_spec = scenario.robot, scenario.behaviors
+        floor = scenario.floor
+        self.sim = Simulation(floor, list(scenario.obstacles), scenario.robot, scenario.start,
+                              step_time=scenario.step_time, rng=rng)
+        planner = GridPlanner(floor, radius=scenario.robot.radius + 0.05)
+        goals = [(name, floor.place(name)) for name in scenario.goals]
+        self.nav = Navigation(goals, planner, PathFollower(scenario.robot, scenario.controller),
+                              Localizer(scenario.localization, np.array(scenario.start), rng))
+        self.nav.replan()
+        self.motor = 1.0
+        self._pending: list[Fault] = sorted(scenario.faults, key=lambda f: f.at)
+        self.behavior: Behavior | None = None
+        self.points = scan_points(*self.sim.scan(), scenario.robot.lidar_range)
+        self.samples: list[Telemetry] = []
+        self.log = RunLog()
+        self._bumped_at = -math.inf
+
+    @property
+    def time(self) -> float:
+        return self.sim.time
+
+    @property
+    def finished(self) -> bool:
+        return self.nav.done or self.time >= self.scenario.time_limit - 1e-9
+
+    def start(self, action: str) -> None:
+        """Begin ``action``; an FP while FP runs just goes on."""
+        if action not in BEHAVIORS:
+            raise UnknownNameError("action", action, BEHAVIORS)
+        if action == "FP" and self.behavior is not None and self.behavior.action == "FP":
+            return
+        self.behavior = BEHAVIORS[action](self)
+        self.log.actions.append((self.time, action, self.sim.pose))
+
+    def stop(self) -> None:
+        """Abandon the running behavior and hold still."""
+        self.behavior = None
+
+    def advance_to(self, t: float) -> None:
+        while self.time + self.scenario.step_time / 2 <= t and not self.finished:
+            self.step()
+
+    def step(self) -> None:
+        self._apply_faults()
+        behavior = self.behavior
+        v, w = behavior.command() if behavior is not None and behavior.outcome is None else STOP
+        since = self.time - self._bumped_at
+        if self.sim.bumped and since > BUMPER_HOLD + BACK_OFF_TIME:
+            self._bumped_at, since = self.time, 0.0
+        drive = ((0.0, 0.0) if since < BUMPER_HOLD else
+                 (-BACK_OFF_SPEED, 0.0) if since < BUMPER_HOLD + BACK_OFF_TIME else (v, w))
+        before = self.sim.pose
+        self.sim.step(drive[0] * self.motor, drive[1] * self.motor)
+        after = self.sim.pose
+        self.nav.localizer.update(before, after, self.scenario.step_time)
+        self.points = scan_points(*self.sim.scan(), self.robot_spec.lidar_range)
+        est = self.nav.pose
+        mv, mw = self.sim.velocity
+        self.samples.append(Telemetry(self.time, float(est[0]), float(est[1]), float(est[2]),
+                                      mv, mw, v, w, self.nav.path, self.nav.goal))
+        self.log.t.append(self.time)
+        self.log.truth.append(after)
+        self.log.estimate.append(est.copy())
+
+    def take_samples(self) -> list[Telemetry]:
+        samples, self.samples = self.samples, []
+        return samples
+
+    def _apply_faults(self) -> None:
+        while self._pending and self._pending[0].at <= self.time + 1e-9:
+            fault = self._pending.pop(0)
+            if fault.kind == "motor":
+                self.motor = fault.factor
+            elif fault.kind == "kidnap":
+                assert fault.place is not None
+                x, y = self.scenario.floor.place(fault.place)
+                self.sim.teleport((x, y, math.radians(fault.heading)))
+            else:  # "heading": the localization turns its estimate
+                self.nav.localizer.displace(np.array([0.0, 0.0, math.radians(fault.heading)]))
+            self.log.events.append((self.time, fault.describe(), self.sim.pose))
+
+    # services the behaviors use
+
+    def end_task(self, ended: str) -> None:
+        self.nav.end_task(ended, self.time)
+        self.log.events.append((self.time, f"task {ended}", self.sim.pose))
+
+    def truly_at_goal(self) -> bool:
+        goal = self.nav.goal
+        return goal is not None and math.hypot(goal[0] - self.sim.pose[0],
+                                               goal[1] - self.sim.pose[1]) <= REACHED
+
+    def repair(self) -> str:
+        """Clear the hardware fault, if any; what was repaired ("" when nothing)."""
+        if self.motor == 1.0:
+            return ""
+        self.motor = 1.0
+        return "the motor"
+
+    def localization_error(self) -> tuple[float, float]:
+        return self.nav.localizer.error(self.sim.pose)
+
+    def point_ahead(self, distance: float) -> tuple[float, float]:
+        """The point ``distance`` metres ahead on the plan from the robot (its heading without)."""
+        pose, path = self.nav.pose, self.nav.path
+        if path is None or len(path) < 2:
+            return (pose[0] + distance * math.cos(pose[2]), pose[1] + distance * math.sin(pose[2]))
+        near = int(np.argmin(np.hypot(*(path - pose[:2]).T)))
+        steps = np.hypot(*np.diff(path[near:], axis=0).T)
+        along = np.concatenate(([0.0], np.cumsum(steps)))
+        i = int(np.searchsorted(along, distance))
+        if i >= len(along):
+            return float(path[-1, 0]), float(path[-1, 1])
+        return float(path[near + i, 0]), float(path[near + i, 1])

@@ -1,0 +1,98 @@
+"""``vigia run SCENARIO``: one supervised run on the 2D navigation bench, its trace and figure."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from vigia.errors import VigiaError
+
+HELP = "run a bench scenario under the supervisor; write its trace and figure"
+
+
+class DecisionPrinter:
+    """A sink that prints each supervision step's decision as it is taken."""
+
+    def __init__(self, stream=sys.stdout) -> None:  # type: ignore[no-untyped-def]
+        self.stream = stream
+
+    def begin(self, header: dict[str, object]) -> None:
+        print("   t (s)  action  observed        -> next  why", file=self.stream)
+        print(f"     0.0  start   -               -> {header['first_action']:<4}  "
+              f"{header['reason']}", file=self.stream)
+
+    def step(self, record) -> None:  # type: ignore[no-untyped-def]
+        if record.action == "FP" and record.next_action == "FP" and record.observation == "none":
+            return  # quiet nominal navigation
+        note = f" [{record.outcome_note}]" if record.outcome_note else ""
+        print(f"  {record.t_end:6.1f}  {record.action:<6}  {record.observation:<15} -> "
+              f"{record.next_action:<4}  {record.reason}{note}", file=self.stream, flush=True)
+
+    def end(self, summary: dict[str, object]) -> None:
+        pass
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", nargs="?", help="a scenario name (see --list) or a .toml file")
+    parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    parser.add_argument("--seed", type=int, default=0, help="the run's random seed (default 0)")
+    parser.add_argument("--json", action="store_true",
+                        help="print a JSON object (reached_goal, actions, duration, ...)")
+    parser.add_argument("--out", type=Path, default=Path("runs"),
+                        help="folder for the trace and the figure (default ./runs)")
+    parser.add_argument("--bag", type=Path, metavar="DIR",
+                        help="also record the run as a rosbag2 (MCAP) in the new folder DIR")
+    parser.add_argument("--decisor", help="decision strategy (default: the config's, MLS)")
+    parser.add_argument("--model", help="model file (default: the embedded robot model)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from vigia.bench.scenario import load_scenario, scenario_names
+
+    if args.list:
+        for name in scenario_names():
+            print(f"{name:<24} {load_scenario(name).description}")
+        return 0
+    if args.scenario is None:
+        raise VigiaError("name a scenario (vigia run --list shows them)")
+    scenario = load_scenario(args.scenario)
+    run_result = supervise(scenario, args, printer=None if args.json else DecisionPrinter())
+    if args.json:
+        print(json.dumps(run_result, allow_nan=False))
+    return 0
+
+
+def supervise(scenario, args: argparse.Namespace, *, printer: DecisionPrinter | None
+              ) -> dict[str, object]:  # type: ignore[no-untyped-def]
+    """Run ``scenario`` as ``args`` say, write trace, figure (and bag); the run's summary."""
+    from vigia.bench.runner import run_scenario
+    from vigia.decision import make_decisor
+    from vigia.formats import load_model
+    from vigia.plots.bench import plot_run
+    from vigia.supervisor import JsonlTrace
+
+    model = load_model(args.model)
+    stem = args.out / f"{scenario.name}-seed{args.seed}"
+    sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
+    if args.bag is not None:
+        from vigia.ros import BagRecorder
+
+        sinks.append(BagRecorder(args.bag))
+    if printer is not None:
+        sinks.append(printer)
+    decisor = make_decisor(args.decisor, model) if args.decisor else None
+    result = run_scenario(scenario, model, seed=args.seed, decisor=decisor, sinks=sinks)
+    figure = plot_run(result, stem.with_suffix(".png"))
+    summary = {**result.summary(), "trace": str(stem.with_suffix(".jsonl")),
+               "figure": str(figure)}
+    if args.bag is not None:
+        summary["bag"] = str(args.bag)
+    if printer is not None:
+        tasks = ", ".join(f"{t['place']}: {t['ended']}" for t in summary["tasks"])  # type: ignore[union-attr]
+        print(f"{scenario.name}: {result.ending} after {result.duration:.1f} s "
+              f"({tasks or 'no task ended'}); recoveries: {' '.join(result.recoveries) or 'none'}")
+        print(f"trace {summary['trace']}, figure {figure}"
+              + (f", bag {args.bag}" if args.bag is not None else ""))
+    return summary

@@ -1,0 +1,101 @@
+"""The figure of a bench run: where the robot went and why, and what the supervisor believed.
+
+Left, the floor with the robot's true path (and its estimate where they part), the obstacles
+(dashed: invisible to the lidar), and each recovery action and symptom where it happened. Right,
+each state component's probability after every supervision step, the observations underneath.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+if TYPE_CHECKING:
+    from vigia.bench.runner import BenchRun
+
+ACTION_COLORS = {"NP": "tab:green", "RL": "tab:purple", "GO": "tab:orange", "MA": "tab:brown",
+                 "SH": "tab:red", "GU": "black"}
+OBSERVATIONS = ("EPS", "EPM", "LD", "SD", "BO", "ALT")
+
+
+def _pose_at(t: np.ndarray, poses: np.ndarray, when: float) -> np.ndarray:
+    return poses[min(int(np.searchsorted(t, when)), len(poses) - 1)]
+
+
+def plot_run(run: BenchRun, path: str | Path) -> Path:
+    """Write the run's figure as a PNG to ``path``; returns the path."""
+    scenario, log, steps = run.scenario, run.world.log, run.result.steps
+    floor = scenario.floor
+    fig = Figure(figsize=(15, 6.2), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.25, 1), height_ratios=(3, 1))
+    ax = fig.add_subplot(grid[:, 0])
+    ax.imshow(floor.walls, origin="lower", cmap="Greys", vmin=0, vmax=1.6,
+              extent=(0, floor.width, 0, floor.height), interpolation="nearest")
+    for ob in scenario.obstacles:
+        x0, y0, x1, y1 = ob.box
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor="peru" if ob.visible
+                               else "none", edgecolor="saddlebrown", hatch=None if ob.visible
+                               else "//", linestyle="-" if ob.visible else "--", linewidth=1.5))
+    t = np.array(log.t)
+    truth, estimate = np.array(log.truth), np.array(log.estimate)
+    if len(t):
+        ax.plot(estimate[:, 0], estimate[:, 1], color="tab:cyan", lw=1, ls="--",
+                label="estimated path")
+        ax.plot(truth[:, 0], truth[:, 1], color="tab:blue", lw=1.8, label="true path")
+    sx, sy, _ = scenario.start
+    ax.plot(sx, sy, "o", color="tab:blue", ms=9, label="start")
+    for name in scenario.goals:
+        gx, gy = floor.place(name)
+        ax.plot(gx, gy, "*", color="gold", mec="black", ms=16)
+        ax.annotate(name, (gx, gy), xytext=(5, 5), textcoords="offset points")
+    for _, action, pose in log.actions:
+        if action in ACTION_COLORS:
+            ax.plot(pose[0], pose[1], "s", color=ACTION_COLORS[action], ms=8)
+            ax.annotate(action, (pose[0], pose[1]), xytext=(4, -12), textcoords="offset points",
+                        color=ACTION_COLORS[action], fontweight="bold")
+    fired = [(s.t, s.component) for step in steps for s in step.symptoms]
+    if fired and len(t):
+        at = np.array([_pose_at(t, truth, when) for when, _ in fired])
+        ax.plot(at[:, 0], at[:, 1], "x", color="crimson", ms=6, label="symptom fired")
+    for _, what, pose in log.events:
+        ax.annotate(what, (pose[0], pose[1]), xytext=(-10, 12), textcoords="offset points",
+                    fontsize=8, color="dimgray")
+    ax.set_xlim(0, floor.width)
+    ax.set_ylim(0, floor.height)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{scenario.name} (seed {run.seed}): {run.ending} in {run.duration:.0f} s")
+    ax.legend(loc="lower right", fontsize=8)
+
+    belief = fig.add_subplot(grid[0, 1])
+    obs = fig.add_subplot(grid[1, 1], sharex=belief)
+    if steps:
+        ends = np.array([s.t_end for s in steps])
+        for component in steps[0].marginals:
+            values = [s.marginals[component] for s in steps]
+            belief.step(ends, values, where="post", label=component, lw=1.6)
+        for s in steps:
+            if s.action in ACTION_COLORS:
+                belief.axvspan(s.t_start, s.t_end, color=ACTION_COLORS[s.action], alpha=0.18)
+                belief.text((s.t_start + s.t_end) / 2, 1.02, s.action, ha="center", fontsize=8,
+                            color=ACTION_COLORS[s.action], transform=belief.get_xaxis_transform())
+        for row, name in enumerate(OBSERVATIONS):
+            times = [s.t_end for s in steps if name in s.observation.split("_")]
+            obs.plot(times, [row] * len(times), "|", ms=10, mew=2, color="crimson")
+    belief.set_ylim(-0.02, 1.0)
+    belief.set_ylabel("P(component)")
+    belief.legend(loc="upper left", ncol=4, fontsize=8)
+    belief.set_title("belief over the exception components", pad=16)
+    obs.set_yticks(range(len(OBSERVATIONS)), OBSERVATIONS)
+    obs.set_ylim(-0.5, len(OBSERVATIONS) - 0.5)
+    obs.set_xlabel("time (s)")
+    obs.set_ylabel("observed")
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    return out
