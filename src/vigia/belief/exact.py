@@ -59,25 +59,39 @@ class BeliefUpdater:
     ``"raise"`` raises :class:`~vigia.errors.ImpossibleObservationError` naming the belief, the
     action and the observation; ``"predict"`` returns the predicted belief ``b T[a]`` and warns
     with :class:`ImpossibleObservationWarning`. Actions and observations are indices or names.
-    Beliefs are float64 arrays of shape ``(S,)`` (or ``(B, S)``) that sum to 1.
+    Beliefs are arrays of shape ``(S,)`` (or ``(B, S)``) that sum to 1.
+
+    ``dtype`` is the precision of the beliefs returned and of the products: float64 (the
+    default), or float32 where speed matters more (a simulator's batches: about three times the
+    float64 rate on the robot model). All terms are nonnegative, so nothing cancels: a float32
+    posterior is within a relative ``(S + 2) * 2**-24`` per entry of the float64 one after one
+    update (7.7e-6 at 128 states; the tests hold 200-step runs to 1e-5), except probabilities
+    below float32's smallest normal number, 1.2e-38, which lose precision or become 0.
     """
 
-    def __init__(self, model: POMDP, *, on_impossible: OnImpossible = "raise") -> None:
+    def __init__(self, model: POMDP, *, on_impossible: OnImpossible = "raise",
+                 dtype: type[np.floating] = np.float64) -> None:
         if on_impossible not in ("raise", "predict"):
             raise VigiaError(
                 f"on_impossible must be 'raise' or 'predict', not {on_impossible!r}"
             )
+        self.dtype = np.dtype(dtype)
+        if self.dtype not in (np.float32, np.float64):
+            raise VigiaError(f"dtype must be float64 or float32, not {self.dtype}")
         self.model = model
         self.on_impossible: OnImpossible = on_impossible
         self.num_states = model.num_states
         self.num_observations = model.num_observations
         # Sparse models multiply from the left by the transpose, which CSR does fastest.
         self._sparse = model.is_sparse
-        self._transition = [sp.csr_array(sp.csr_array(t).T) if self._sparse else
-                            model.dense_T(a) for a, t in enumerate(model.T)]
+        self._transition = [
+            sp.csr_array(sp.csr_array(t).T, dtype=self.dtype) if self._sparse
+            else model.dense_T(a).astype(self.dtype) for a, t in enumerate(model.T)
+        ]
         #: Row ``a * Z + z`` is the column ``O[a][:, z]``.
         self._columns = np.ascontiguousarray(
-            np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]))
+            np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]),
+            dtype=self.dtype)
 
     # -- indices ---------------------------------------------------------------------------
 
@@ -99,29 +113,31 @@ class BeliefUpdater:
             )
         return z
 
-    def _check_shape(self, beliefs: np.ndarray, ndim: int) -> None:
+    def _beliefs(self, beliefs: np.ndarray, ndim: int) -> np.ndarray:
+        """``beliefs`` in this updater's dtype, their shape checked."""
+        beliefs = np.asarray(beliefs, dtype=self.dtype)
         if beliefs.ndim != ndim or beliefs.shape[-1] != self.num_states:
             want = "(S,)" if ndim == 1 else "(B, S)"
             raise VigiaError(
                 f"belief has shape {beliefs.shape}, expected {want} with S={self.num_states}"
             )
+        return beliefs
 
     # -- one belief ------------------------------------------------------------------------
 
     def predict(self, belief: np.ndarray, action: int | str) -> np.ndarray:
         """``b T[a]``: the distribution of the next state before the observation."""
         a = self._action(action)
-        self._check_shape(belief, 1)
-        if self._sparse:
-            return self._transition[a] @ belief
-        return belief @ self._transition[a]
+        belief = self._beliefs(belief, 1)
+        return self._transition[a] @ belief if self._sparse else belief @ self._transition[a]
 
     def predict_batch(self, beliefs: np.ndarray, action: int | str) -> np.ndarray:
         """``beliefs T[a]`` for beliefs ``(B, S)`` and one action: the predicted beliefs."""
-        a = self._action(action)
-        self._check_shape(beliefs, 2)
+        return self._predict_rows(self._beliefs(beliefs, 2), self._action(action))
+
+    def _predict_rows(self, beliefs: np.ndarray, a: int) -> np.ndarray:
         if self._sparse:
-            return np.asarray((self._transition[a] @ beliefs.T).T)
+            return np.ascontiguousarray((self._transition[a] @ beliefs.T).T)
         return beliefs @ self._transition[a]
 
     def observation_probabilities(self, belief: np.ndarray, action: int | str) -> np.ndarray:
@@ -136,7 +152,7 @@ class BeliefUpdater:
         """The posterior belief after doing ``action`` in ``belief`` and observing
         ``observation`` (eq. 6); a new array."""
         a, z = self._action(action), self._observation(observation)
-        self._check_shape(belief, 1)
+        belief = self._beliefs(belief, 1)
         u = self._transition[a] @ belief if self._sparse else belief @ self._transition[a]
         u *= self._columns[a * self.num_observations + z]
         total = u.sum()
@@ -167,7 +183,7 @@ class BeliefUpdater:
                      ) -> np.ndarray:
         """Posterior beliefs ``(B, S)`` for beliefs ``(B, S)``, actions ``(B,)`` and
         observations ``(B,)`` (indices); row ``i`` equals ``update(beliefs[i], ...)``."""
-        self._check_shape(beliefs, 2)
+        beliefs = self._beliefs(beliefs, 2)
         actions = np.asarray(actions, dtype=np.int64)
         observations = np.asarray(observations, dtype=np.int64)
         B = beliefs.shape[0]
@@ -178,17 +194,13 @@ class BeliefUpdater:
         if B and (actions.min() < 0 or actions.max() >= A or observations.min() < 0
                   or observations.max() >= Z):
             raise VigiaError(f"actions must lie in 0..{A - 1} and observations in 0..{Z - 1}")
-        out = np.empty((B, self.num_states))
+        out = np.empty((B, self.num_states), dtype=self.dtype)
         failed = np.zeros(B, dtype=bool)
         order = np.argsort(actions, kind="stable")
         bounds = np.r_[0, np.cumsum(np.bincount(actions, minlength=A))]
         for a in np.flatnonzero(np.diff(bounds)):
             rows = order[bounds[a]:bounds[a + 1]]
-            group = beliefs if rows.size == B else beliefs[rows]
-            if self._sparse:
-                predicted = np.ascontiguousarray((self._transition[a] @ group.T).T)
-            else:
-                predicted = group @ self._transition[a]
+            predicted = self._predict_rows(beliefs if rows.size == B else beliefs[rows], a)
             _observe_and_normalize(predicted, self._columns, a * Z + observations[rows], rows,
                                    out, failed)
         for i in np.flatnonzero(failed):

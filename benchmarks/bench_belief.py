@@ -1,0 +1,147 @@
+"""Speed of the exact belief update (eq. 6) and of the decisors on the paper's robot model.
+
+Prints two tables. Beliefs: the single update (goal: median 10 us or less, the Python call
+included) and batched updates (goal: 2,000,000 beliefs/s or more at batch 4096), each with its
+ratio against a plain numpy baseline run in the same process: ``x = b @ T[a] * O[a][:, z]``,
+``x / x.sum()``, one belief at a time. The batch holds beliefs, actions and observations as they
+occur: robot episodes run under MLS, half from the nominal state, half from a random one. A
+second batch is all FP (the one dense action, with 16 observations): the worst case. Both run
+in float64 (exact) and in float32 (``BeliefUpdater(model, dtype=np.float32)``). Decisors:
+``decide_batch`` on 10,000 beliefs, against the same decisor's ``decide`` one belief at a time.
+
+    .venv/bin/python benchmarks/bench_belief.py
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from vigia.belief import BeliefUpdater
+from vigia.decision import STRATEGIES, make_decisor
+from vigia.formats import load_model
+from vigia.model import POMDP
+from vigia.solvers.mdp import value_iteration
+
+BATCH = 4096
+SINGLE_GOAL_US = 10.0
+BATCH_GOAL = 2_000_000
+
+
+def per_call(fn: Callable[[], object], number: int, repeat: int) -> list[float]:
+    """Seconds per call, one figure per repetition of ``number`` calls."""
+    fn()
+    found = []
+    for _ in range(repeat):
+        began = time.perf_counter()
+        for _ in range(number):
+            fn()
+        found.append((time.perf_counter() - began) / number)
+    return found
+
+
+def occurring_batch(model: POMDP, size: int, steps: int, seed: int
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Beliefs, actions and observations after ``steps`` steps of MLS episodes."""
+    rng = np.random.default_rng(seed)
+    updater, decisor = BeliefUpdater(model), make_decisor("MLS", model)
+    S = model.num_states
+    states = np.where(np.arange(size) < size // 2, model.states.index("nominal"),
+                      rng.integers(S, size=size))
+    beliefs = np.where((np.arange(size) < size // 2)[:, None], np.eye(S)[states],
+                       np.full(S, 1.0 / S))
+    cum_T = [np.cumsum(model.dense_T(a), axis=1) for a in range(model.num_actions)]
+    cum_O = [np.cumsum(model.dense_O(a), axis=1) for a in range(model.num_actions)]
+
+    def draw(cum: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        u = rng.random(rows.size)[:, None]
+        return np.minimum((cum[rows] < u).sum(axis=1), cum.shape[1] - 1)
+
+    for step in range(steps + 1):
+        actions = decisor.decide_batch(beliefs)
+        observations = np.empty(size, dtype=np.int64)
+        for a in np.unique(actions):
+            rows = np.flatnonzero(actions == a)
+            states[rows] = draw(cum_T[a], states[rows])
+            observations[rows] = draw(cum_O[a], states[rows])
+        if step == steps:
+            return beliefs, actions, observations
+        beliefs = updater.update_batch(beliefs, actions, observations)
+    raise AssertionError("unreachable")
+
+
+def main() -> None:
+    model = load_model("robot")
+    updater = BeliefUpdater(model)
+    fast = BeliefUpdater(model, dtype=np.float32)
+    T = [model.dense_T(a) for a in range(model.num_actions)]
+    O = [model.dense_O(a) for a in range(model.num_actions)]
+
+    def baseline(b: np.ndarray, a: int, z: int) -> np.ndarray:
+        x = b @ T[a] * O[a][:, z]
+        return x / x.sum()
+
+    beliefs, actions, observations = occurring_batch(model, BATCH, steps=20, seed=1)
+    fp_only = np.zeros(BATCH, dtype=np.int64)
+    fp_obs = np.array([np.random.default_rng(2).choice(model.num_observations, p=O[0][s])
+                       for s in np.argmax(beliefs, axis=1)])
+    b, a, z = beliefs[0], int(actions[0]), int(observations[0])
+    np.testing.assert_allclose(updater.update(b, a, z), baseline(b, a, z), rtol=1e-12)
+    exact = np.array([baseline(*row) for row in zip(beliefs, actions, observations,
+                                                     strict=True)])
+    np.testing.assert_allclose(updater.update_batch(beliefs, actions, observations), exact,
+                               rtol=1e-12, atol=1e-300)
+
+    print(f"robot model: {model.num_states} states, {model.num_actions} actions, "
+          f"{model.num_observations} observations; {os.cpu_count()} cores, load "
+          f"{os.getloadavg()[0]:.2f}, OPENBLAS_NUM_THREADS="
+          f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
+    mix = {model.actions[i]: int(n) for i, n in enumerate(np.bincount(actions,
+                                                                       minlength=7)) if n}
+    print(f"occurring batch: actions {mix}, {len(set(zip(actions, observations, strict=True)))} "
+          "(action, observation) pairs")
+    print()
+    print(f"{'belief update':34s} {'median':>12s} {'rate':>14s} {'vs numpy':>9s} {'goal':>6s}")
+    single = statistics.median(per_call(lambda: updater.update(b, a, z), 2000, 25))
+    single_base = statistics.median(per_call(lambda: baseline(b, a, z), 2000, 25))
+    print(f"{'single (Python call included)':34s} {single * 1e6:9.2f} us "
+          f"{1 / single:10,.0f} /s {single_base / single:8.2f}x "
+          f"{'met' if single * 1e6 <= SINGLE_GOAL_US else 'MISSED':>6s}")
+    loop = statistics.median(per_call(
+        lambda: [baseline(*row) for row in zip(beliefs[:512], actions[:512],
+                                               observations[:512], strict=True)], 1, 5)) / 512
+    beliefs32 = beliefs.astype(np.float32)
+    for label, up, bs, acts, obs in (
+        ("batch 4096, occurring mix", updater, beliefs, actions, observations),
+        ("batch 4096, all FP", updater, beliefs, fp_only, fp_obs),
+        ("batch 4096, occurring mix, float32", fast, beliefs32, actions, observations),
+        ("batch 4096, all FP, float32", fast, beliefs32, fp_only, fp_obs),
+    ):
+        t = statistics.median(per_call(lambda u=up, b=bs, a=acts, o=obs: u.update_batch(b, a, o),
+                                       20, 7)) / BATCH
+        print(f"{label:34s} {t * 1e6:9.3f} us {1 / t:10,.0f} /s {loop / t:8.1f}x "
+              f"{'met' if 1 / t >= BATCH_GOAL else 'MISSED':>6s}")
+    print(f"{'numpy baseline, one belief a time':34s} {loop * 1e6:9.3f} us {1 / loop:10,.0f} /s "
+          f"{1.0:8.1f}x")
+
+    print()
+    mdp = value_iteration(model)
+    many = np.concatenate([beliefs, beliefs, beliefs])[:10_000]
+    truth = np.argmax(many, axis=1)
+    print(f"{'decide_batch, 10,000 beliefs':34s} {'per call':>12s} {'rate':>14s} "
+          f"{'vs decide':>9s}")
+    for name in STRATEGIES:
+        if name == "POLICY":
+            continue
+        decisor = make_decisor(name, model, mdp=mdp, threshold=0.3 if "-" in name else None)
+        t = statistics.median(per_call(lambda d=decisor: d.decide_batch(many, truth), 3, 3))
+        one = statistics.median(per_call(lambda d=decisor: d.decide(many[5], 0), 200, 3))
+        print(f"{name:34s} {t * 1e3:9.2f} ms {10_000 / t:10,.0f} /s {one * 10_000 / t:8.1f}x")
+
+
+if __name__ == "__main__":
+    main()
