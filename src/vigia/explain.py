@@ -29,7 +29,7 @@ order), or ``none``.
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
 
@@ -82,6 +82,7 @@ class Step:
     observation: str
     top_states: tuple[tuple[str, float], ...]
     marginals: dict[str, float]
+    belief: np.ndarray = field(repr=False)
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -197,7 +198,7 @@ def replay(script: Script, model: POMDP, decisor: Decisor) -> list[Step]:
         steps.append(Step(
             index, phase, action, decision.reason, model.observations[z],
             tuple((model.states[s], float(belief[s])) for s in order if belief[s] > 0),
-            component_marginals(model, belief),
+            component_marginals(model, belief), belief,
         ))
         phase = outcome.then or phase
     return steps

@@ -3,9 +3,18 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+from vigia.belief import BeliefUpdater
+from vigia.decision import make_decisor
+from vigia.explain import load_script, replay
+from vigia.formats import load_model
+from vigia.formats.cassandra import read_pomdp, write_pomdp
+from vigia.formats.lexer import tokenize
+from vigia.model.joint import observation_components
 from vigia.model.pomdp import consistency_problems
-from vigia.model.robot import robot_factored, robot_model
+from vigia.model.robot import robot_factored, robot_model, robot_text
+from vigia.solvers.mdp import value_iteration
 
 TABLE1 = ("NNP", "HP", "RT", "PP", "WD", "LST", "NNA")
 TABLE3 = ("EPS", "EPM", "LD", "SD", "BO", "ALT")
@@ -31,3 +40,106 @@ def test_names_follow_the_order_of_tables_1_and_3():
 
 def test_robot_model_is_cached():
     assert robot_model() is robot_model()
+
+
+def test_the_factored_file_states_under_3_percent_of_the_flat_numbers():
+    factored = robot_factored()
+    assert factored.flat_numbers() == 128 * 7 * 128 + 128 * 7 * 64
+    assert factored.stated_numbers() < 0.03 * factored.flat_numbers()
+
+
+def test_every_number_in_the_embedded_file_is_commented():
+    for number, line in enumerate(robot_text().splitlines(), 1):
+        code, _, comment = line.partition("#")
+        if any(t.is_number for t in tokenize(code)):
+            assert comment.strip(), f"robot.pomdp:{number} states a number without its reason"
+
+
+def test_observability_is_table_4():
+    model = robot_model()
+    observed = {
+        action: {c for z in np.flatnonzero(model.dense_O(a).sum(axis=0) > 0)
+                 for c in observation_components(model, z)}
+        for a, action in enumerate(model.actions)
+    }
+    assert observed == {"FP": {"EPS", "EPM", "LD", "SD"}, "NP": {"ALT"}, "RL": set(),
+                        "GO": {"BO"}, "MA": set(), "SH": set(), "GU": set()}
+
+
+def test_the_comdp_policy_is_sane():
+    model = robot_model()
+    policy = value_iteration(model).policy
+    act = {s: model.actions[policy[model.state_index(s)]] for s in
+           ("nominal", "HP", "NNP", "RT", "RT_PP", "NNP_PP", "LST")}
+    assert act == {"nominal": "FP", "HP": "SH", "NNP": "NP", "RT": "GO", "RT_PP": "MA",
+                   "NNP_PP": "NP", "LST": "RL"}
+
+
+def test_mls_follows_the_path_while_nothing_fires():
+    model = robot_model()
+    mls = make_decisor("MLS", model)
+    updater = BeliefUpdater(model)
+    belief = model.start
+    for _ in range(20):
+        decision = mls.decide(belief)
+        assert model.actions[decision.action] == "FP"
+        belief = updater.update(belief, decision.action, model.observation_index("none"))
+    assert belief[0] > 0.95
+
+
+def test_give_up_starts_the_next_task():
+    model = robot_model()
+    gu = model.dense_T(model.action_index("GU"))
+    blocked = model.state_index("NNP_NNA")
+    assert gu[blocked, model.state_index("nominal")] == pytest.approx(0.99 * 0.95)
+    hardware = model.state_index("HP")
+    assert gu[hardware, hardware] == pytest.approx(0.99 * 0.95)  # the robot's own problem stays
+
+
+@pytest.mark.parametrize("script", ["blocked-corridor", "invisible-obstacle"])
+def test_the_scripted_runs_of_section_6_1_give_the_papers_actions(script):
+    model = robot_model()
+    loaded = load_script(script)
+    steps = replay(loaded, model, make_decisor("MLS", model))
+    actions = [s.action for s in steps]
+    assert tuple(actions) == loaded.expect
+    recoveries = [a for a in actions if a != "FP"]
+    assert recoveries == (["GO", "NP"] if script == "blocked-corridor" else ["MA", "NP"])
+
+
+def test_invisible_obstacle_beliefs_move_as_the_paper_tells():
+    model = robot_model()
+    steps = replay(load_script("invisible-obstacle"), model, make_decisor("MLS", model))
+    ma = next(i for i, s in enumerate(steps) if s.action == "MA")
+    np_ = next(i for i, s in enumerate(steps) if s.action == "NP")
+    nnp, rt_pp = model.state_index("NNP"), model.state_index("RT_PP")
+    assert steps[ma - 1].top_states[0][0] == "RT_PP"  # PP/RT rose ...
+    assert steps[ma - 1].belief[rt_pp] > steps[1].belief[rt_pp]
+    assert steps[ma - 1].belief[nnp] < steps[1].belief[nnp]  # ... while NNP fell
+    assert steps[ma].marginals["RT"] < 0.5 * steps[ma - 1].marginals["RT"]  # MA cleared RT
+    assert steps[np_ - 1].top_states[0][0] == "NNP_PP"
+
+
+def test_export_reads_back_identical(tmp_path):
+    model = robot_model()
+    path = tmp_path / "robot.POMDP"
+    write_pomdp(model, path)
+    back = read_pomdp(path)
+    assert (back.states, back.actions, back.observations) == (
+        model.states, model.actions, model.observations)
+    assert back.discount == model.discount
+    np.testing.assert_array_equal(back.start, model.start)
+    for a in range(model.num_actions):
+        np.testing.assert_array_equal(back.dense_T(a), model.dense_T(a))
+        np.testing.assert_array_equal(back.dense_O(a), model.dense_O(a))
+    assert back.rewards.same_as(model.rewards)
+    np.testing.assert_array_equal(back.R, model.R)
+
+
+def test_load_model_routes_the_embedded_file_by_content(tmp_path):
+    path = tmp_path / "my_robot.POMDP"  # a factored file, whatever its name says
+    path.write_text(robot_text())
+    model = load_model(path)
+    assert model.source == str(path)
+    assert model.states == robot_model().states
+    assert load_model("robot") is robot_model() and load_model() is robot_model()

@@ -1,0 +1,54 @@
+"""``vigia model show`` and ``vigia model export``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vigia.cli import main
+from vigia.formats.cassandra import read_pomdp
+from vigia.model.robot import robot_model
+
+
+def test_show_prints_structure_and_the_stated_fraction(capsys):
+    assert main(["model", "show"]) == 0
+    out = capsys.readouterr().out
+    assert "128 states x 7 actions x 64 observations, discount 0.85" in out
+    assert "state components: NNP HP RT PP WD LST NNA" in out
+    assert "observation components: EPS EPM LD SD BO ALT" in out
+    assert "    FP  EPS EPM LD SD\n" in out and "    GO  BO\n" in out and "    RL  -\n" in out
+    assert "against 172032 in the flat T and O" in out and ", under 3%" in out
+    assert "nominal FP" in out and "HP SH" in out
+
+
+def test_show_of_a_plain_file(tmp_path, capsys):
+    path = tmp_path / "tiny.POMDP"
+    path.write_text("discount: 0.5\nstates: 2\nactions: 1\nobservations: 1\nT: 0\nidentity\n"
+                    "O: 0\nuniform\nR: 0 : * : * : * 1\n")
+    assert main(["model", "show", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "(plain .POMDP): 2 states x 1 actions x 1 observations" in out
+    assert "numbers: 6 in T and O" in out
+
+
+def test_export_writes_a_plain_pomdp_that_reads_back_identical(tmp_path, capsys):
+    out = tmp_path / "robot.POMDP"
+    assert main(["model", "export", "-o", str(out)]) == 0
+    assert f"wrote {out}: 128 states, 7 actions, 64 observations" in capsys.readouterr().out
+    text = out.read_text()
+    assert "states: nominal NNP HP NNP_HP RT" in text
+    assert "observations: none EPS EPM EPS_EPM LD" in text
+    back, model = read_pomdp(out), robot_model()
+    assert back.states == model.states and back.observations == model.observations
+    for a in range(model.num_actions):
+        np.testing.assert_array_equal(back.dense_T(a), model.dense_T(a))
+        np.testing.assert_array_equal(back.dense_O(a), model.dense_O(a))
+    assert back.rewards.same_as(model.rewards)
+
+
+def test_errors_are_messages_with_status_2(tmp_path, capsys):
+    bad = tmp_path / "bad.pomdp"
+    bad.write_text("actions: a\ncomponents: A\ntransition: A : b : persist\n")
+    assert main(["model", "show", str(bad)]) == 2
+    assert f"{bad}:3:17: found 'b'" in capsys.readouterr().err
+    assert main(["model", "export", "-o", str(tmp_path / "no" / "dir.POMDP")]) == 2
+    assert "cannot write" in capsys.readouterr().err
