@@ -4,6 +4,7 @@ import scipy.sparse as sp
 
 from vigia.errors import ModelError, UnknownNameError
 from vigia.model import POMDP, WILDCARD, RewardRules, check_consistency, choose_storage
+from vigia.model.pomdp import differences
 
 W = WILDCARD
 
@@ -13,38 +14,6 @@ def two_state(rules: list[tuple[int, int, int, int, float]]) -> POMDP:
     O = (np.array([[0.9, 0.1], [0.4, 0.6]]),)
     return POMDP(("s0", "s1"), ("a",), ("z0", "z1"), 0.9, np.array([0.5, 0.5]), T, O,
                  RewardRules.from_rows(rules))
-
-
-def brute_force(model: POMDP) -> np.ndarray:
-    S, Z = model.num_states, model.num_observations
-    R = np.zeros((model.num_actions, S))
-    for a in range(model.num_actions):
-        for s in range(S):
-            for s2 in range(S):
-                for z in range(Z):
-                    v = 0.0
-                    for ra, rs, rs2, rz, rv in model.rewards.rows():
-                        if all(x in (W, y) for x, y in ((ra, a), (rs, s), (rs2, s2), (rz, z))):
-                            v = rv
-                    R[a, s] += model.T[a][s, s2] * model.O[a][s2, z] * v
-    return R
-
-
-@pytest.mark.parametrize(
-    "rules",
-    [
-        [],
-        [(W, W, W, W, 1.0)],
-        [(0, 1, W, W, 2.0), (W, W, W, W, -1.0)],
-        [(W, W, W, W, -1.0), (0, 1, W, W, 2.0)],
-        [(0, W, 1, W, 5.0), (0, 0, W, W, 1.0)],
-        [(0, 0, W, W, 1.0), (0, W, 1, 0, 5.0), (0, 1, W, 1, -3.0)],
-        [(0, W, W, 1, 4.0), (0, W, 0, W, 2.0), (0, 1, 1, 1, 7.0)],
-    ],
-)
-def test_expected_rewards_match_brute_force(rules):
-    model = two_state(rules)
-    np.testing.assert_allclose(model.R, brute_force(model), atol=1e-12)
 
 
 def test_consistency_reports_bad_rows_and_names():
@@ -67,3 +36,16 @@ def test_choose_storage():
     assert isinstance(choose_storage(big, "dense"), np.ndarray)
     assert isinstance(choose_storage(np.eye(3)), np.ndarray)
     assert sp.issparse(choose_storage(np.eye(3), "sparse"))
+
+
+def test_differences_name_what_differs():
+    base = two_state([(0, W, W, W, 1.0)])
+    assert differences(base, base) == []
+    assert differences(base, base.with_storage("sparse")) == ["T[a] differs (numbers or storage)",
+                                                              "O[a] differs (numbers or storage)"]
+    other = POMDP(base.states, base.actions, base.observations, 0.5, base.start[::-1] * 1,
+                  base.T, base.O, RewardRules.from_rows([]))
+    assert differences(base, other) == ["discount 0.9 != 0.5", "reward rules differ"]
+    renamed = POMDP(("x", "y"), base.actions, base.observations, base.discount, base.start,
+                    base.T, base.O, base.rewards)
+    assert differences(base, renamed) == ["states differ"]

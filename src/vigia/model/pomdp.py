@@ -214,6 +214,35 @@ def consistency_problems(model: POMDP, tol: float = ROW_TOLERANCE) -> list[str]:
     return found
 
 
+def _same_matrix(m1: Matrix, m2: Matrix) -> bool:
+    if sp.issparse(m1) != sp.issparse(m2) or m1.shape != m2.shape:
+        return False
+    if sp.issparse(m1):
+        return all(np.array_equal(getattr(m1, k), getattr(m2, k))
+                   for k in ("indptr", "indices", "data"))
+    return np.array_equal(m1, m2)
+
+
+def differences(a: POMDP, b: POMDP) -> list[str]:
+    """Every way ``b`` is not exactly ``a`` (names, discount, start, T and O with their storage,
+    reward rules), as readable lines; empty when they are the same model."""
+    found = [f"{kind} differ" for kind in ("states", "actions", "observations")
+             if getattr(a, kind) != getattr(b, kind)]
+    if found:
+        return found
+    if a.discount != b.discount:
+        found.append(f"discount {a.discount!r} != {b.discount!r}")
+    if not np.array_equal(a.start, b.start):
+        found.append("start beliefs differ")
+    for kind in ("T", "O"):
+        found += [f"{kind}[{name}] differs (numbers or storage)" for name, x, y in
+                  zip(a.actions, getattr(a, kind), getattr(b, kind), strict=True)
+                  if not _same_matrix(x, y)]
+    if not a.rewards.same_as(b.rewards):
+        found.append("reward rules differ")
+    return found
+
+
 def check_consistency(model: POMDP, tol: float = ROW_TOLERANCE) -> None:
     """Raise :class:`ModelError` listing every problem of ``model``; quiet when it is sound."""
     problems = consistency_problems(model, tol)
