@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from vigia.errors import ModelError
+from vigia.errors import MemoryBudgetError, ModelError
 from vigia.model.factored import (
     BINARY,
     Component,
@@ -273,3 +273,12 @@ def test_binary_values():
     assert str(Literal("A", negated=True)) == "!A"
     assert str(Literal("B", "hi", negated=True)) == "B!=hi"
     assert str(Literal(None)) == "nominal"
+
+
+def test_a_model_too_large_for_the_memory_budget_is_refused_before_allocating():
+    big = FactoredModel(tuple(Component(f"C{i}") for i in range(30)), (), ("a",), {})
+    with pytest.raises(MemoryBudgetError, match=r"1073741824 joint states x 1 actions x 1 "
+                                                r"observations need .* merge or drop"):
+        big.compile()
+    with pytest.raises(MemoryBudgetError, match="over the budget"):
+        _random_model(0).compile(memory_budget=1000)

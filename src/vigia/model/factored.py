@@ -23,7 +23,7 @@ from functools import cached_property
 
 import numpy as np
 
-from vigia.errors import ModelError, UnknownNameError
+from vigia.errors import MemoryBudgetError, ModelError, UnknownNameError
 from vigia.model.pomdp import POMDP, ROW_TOLERANCE, WILDCARD, RewardRules, choose_storage
 
 #: The values of a binary component: absent (nominal) and present.
@@ -176,7 +176,11 @@ class FactoredModel:
         return S * A * S + S * A * Z
 
     def stated_numbers(self) -> int:
-        """How many numbers the rules state (tables, noisy-OR terms, rewards, start, discount)."""
+        """How many numbers the rules state (tables, noisy-OR terms, rewards, start, discount).
+
+        A rule counts its whole table: ``persist`` or ``arise p`` on a binary component counts
+        4, so this is an upper bound on the numbers the file writes.
+        """
         count = 1  # the discount
         count += sum(r.table.size for r in self.transitions)
         count += sum(
@@ -292,13 +296,26 @@ class FactoredModel:
             marginals.append(np.asarray(given, dtype=np.float64)[None, :])
         return _product(marginals, 1)[0]
 
-    def compile(self) -> POMDP:
-        """The flat POMDP, exactly: ``T[a][s,s'] = prod_k P_k``, ``O[a][s',z] = prod_j Q_j``."""
+    def compile(self, *, memory_budget: int | None = None) -> POMDP:
+        """The flat POMDP, exactly: ``T[a][s,s'] = prod_k P_k``, ``O[a][s',z] = prod_j Q_j``.
+
+        Compiled once and cached. Raises :class:`MemoryBudgetError` before allocating when the
+        dense ``T`` and ``O`` would exceed ``memory_budget`` bytes (default: half the memory).
+        """
         cached = self._cache.get("pomdp")
         if cached is not None:
             return cached  # type: ignore[return-value]
+        from vigia.formats.cassandra import default_memory_budget
+
         n, m = len(self.components), len(self.observation_components)
-        S = self.num_states
+        S, Z = self.num_states, self.num_observations
+        needed = 8 * len(self.actions) * S * (S + Z)
+        budget = default_memory_budget() if memory_budget is None else memory_budget
+        if needed > budget:
+            raise MemoryBudgetError(
+                f"{self.source}: {S} joint states x {len(self.actions)} actions x {Z} "
+                f"observations need {needed / 2**30:.3g} GiB as dense T and O, over the budget "
+                f"of {budget / 2**30:.3g} GiB; merge or drop components")
         T = tuple(
             choose_storage(_product([self.component_transitions(a, k) for k in range(n)], S))
             for a in self.actions
@@ -435,13 +452,19 @@ def _problems(model: FactoredModel) -> list[str]:
             if name not in obs:
                 found.append(f"observable under {action}: "
                              f"{UnknownNameError('observation component', name, obs)}")
-    for i, rule in enumerate(model.transitions, 1):
-        where = f"transition rule {i} ({rule.component})"
+    def check_rule(rule: TransitionRule | ObservationRule, where: str,
+                   declared: dict[str, Component], kind: str) -> Component | None:
         check_actions(rule.actions, where)
         check_condition(rule.given, where)
-        comp = comps.get(rule.component)
+        comp = declared.get(rule.component)
         if comp is None:
-            found.append(f"{where}: {UnknownNameError('state component', rule.component, comps)}")
+            found.append(f"{where}: {UnknownNameError(kind, rule.component, declared)}")
+        return comp
+
+    for i, rule in enumerate(model.transitions, 1):
+        where = f"transition rule {i} ({rule.component})"
+        comp = check_rule(rule, where, comps, "state component")
+        if comp is None:
             continue
         K = len(comp.values)
         if rule.table.shape not in ((K,), (K, K)):
@@ -450,12 +473,8 @@ def _problems(model: FactoredModel) -> list[str]:
             check_distribution(rule.table, where)
     for i, rule in enumerate(model.observations, 1):
         where = f"observation rule {i} ({rule.component})"
-        check_actions(rule.actions, where)
-        check_condition(rule.given, where)
-        comp = obs.get(rule.component)
+        comp = check_rule(rule, where, obs, "observation component")
         if comp is None:
-            found.append(f"{where}: "
-                         f"{UnknownNameError('observation component', rule.component, obs)}")
             continue
         for action in rule.actions or ():
             if comp.name not in model.observable.get(action, ()):
