@@ -560,7 +560,7 @@ class _Body:
             ids = [_resolve([m[k] for m in sel], lookup[name]) for k, name in ids_at]
             ok = np.logical_and.reduce([x != _MISSING for x in ids])
             fast[picked[~ok]] = False
-            value = np.array([float(m[ids_at[-1][0] + 1]) for m in sel], dtype=np.float64)
+            value = np.array(list(map(float, [m[ids_at[-1][0] + 1] for m in sel])))
             table.block(*(x[ok] for x in ids), value[ok], picked[ok] + first_line, 0)
         generic = [i for i in np.flatnonzero(~fast).tolist() if lines[i].strip()]
         fast_at = np.flatnonzero(fast)
