@@ -10,9 +10,17 @@ import pytest
 from rosbags.rosbag2 import Reader
 
 from vigia.model.robot import robot_model
-from vigia.ros import BagError, BagRecorder, read_bag, replay
+from vigia.monitors import LoopMonitor, MotionProgressMonitor
+from vigia.ros import BagError, BagRecorder, read_bag, recorded_setup, replay
 from vigia.ros.messages import TYPESTORE
-from vigia.supervisor import ActionOutcome, FakeAdapter, JsonlTrace, SimulatedClock, Supervisor
+from vigia.supervisor import (
+    ActionOutcome,
+    FakeAdapter,
+    JsonlTrace,
+    SimulatedClock,
+    Supervisor,
+    SupervisorConfig,
+)
 
 #: GO finds no opening; NP finds a route; the scripted robot stays blocked regardless.
 OUTCOMES = {"GO": [(3.0, ActionOutcome(note="no opening"))],
@@ -101,3 +109,19 @@ def test_a_foreign_bag_replays_with_recommendations_only(tmp_path, robot, write_
                               "found"
     assert result.duration == pytest.approx(40.0)
     assert [r["kind"] for r in map(json.loads, trace.read_text().splitlines())][-1] == "end"
+
+
+def test_the_replay_uses_the_recorded_settings_and_monitors(tmp_path, robot, corridor_telemetry):
+    clock = SimulatedClock()
+    adapter = FakeAdapter(clock, corridor_telemetry(40.0), outcomes=OUTCOMES)
+    config = SupervisorConfig(fp_step=3.0, decisor="QMDP", action_timeout={"GO": 2.0})
+    monitors = [MotionProgressMonitor(window=3.0, ratio=0.5), LoopMonitor(name="loop")]
+    live = Supervisor(robot, adapter, clock=clock, config=config, monitors=monitors,
+                      sinks=[BagRecorder(tmp_path / "run")]).run()
+    recording = read_bag(tmp_path / "run")
+    again_config, again_monitors = recorded_setup(recording)
+    assert again_config == config
+    assert [(m.name, m.settings()) for m in again_monitors] == [
+        (m.name, m.settings()) for m in monitors]
+    again, _ = replay(recording, robot)
+    assert what_happened(again) == what_happened(live)

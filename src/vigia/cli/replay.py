@@ -25,7 +25,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="time samples by their header stamps (default) or the bag's log "
                              "times")
     parser.add_argument("--config", type=Path,
-                        help="monitor and supervisor config (TOML; default vigia's)")
+                        help="monitor and supervisor config (TOML; default: the recorded "
+                             "run's when vigia recorded the bag, else vigia's)")
     parser.add_argument("--decisor", help="decision strategy (default: the config's, MLS)")
     parser.add_argument("--model", help="model file (default: the embedded robot model)")
 
@@ -35,15 +36,18 @@ def run(args: argparse.Namespace) -> int:
     from vigia.formats import load_model
     from vigia.monitors import build_monitors, read_config
     from vigia.plots.replay import plot_replay
-    from vigia.ros import Topics, read_bag, replay
+    from vigia.ros import Topics, read_bag, recorded_setup, replay
     from vigia.supervisor import JsonlTrace, SupervisorConfig
 
-    table, source = read_config(args.config)
-    config = SupervisorConfig.from_table(table, source)
-    if args.decisor:
-        config = dataclasses.replace(config, decisor=args.decisor)
     recording = read_bag(args.bag, topics=Topics(args.odom, args.cmd_vel, args.plan, args.goal),
                          time=args.time)
+    if args.config is None:
+        config, monitors = recorded_setup(recording)
+    else:
+        table, source = read_config(args.config)
+        config, monitors = SupervisorConfig.from_table(table, source), build_monitors(table, source)
+    if args.decisor:
+        config = dataclasses.replace(config, decisor=args.decisor)
     name = args.bag.name.removesuffix(".mcap").removesuffix(".db3")
     stem = args.out / f"replay-{name}"
     sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
@@ -52,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"warning: {warning}")
         sinks.append(DecisionPrinter(sys.stdout))
     result, adapter = replay(recording, load_model(args.model), config=config,
-                             monitors=build_monitors(table, source), sinks=sinks)  # type: ignore[arg-type]
+                             monitors=monitors, sinks=sinks)  # type: ignore[arg-type]
     figure = plot_replay(result, stem.with_suffix(".png"), f"{name}: {len(result.steps)} steps, "
                                                            f"{result.duration:.0f} s")
     summary = {

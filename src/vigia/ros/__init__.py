@@ -3,7 +3,7 @@ and record supervised runs as rosbag2 (MCAP) for Foxglove and ``ros2 bag``; docs
 
 from vigia.ros.bag import BagError, Recording, Topics, read_bag
 from vigia.ros.recorder import BagRecorder
-from vigia.ros.replay import RecordedOutcomes, replay
+from vigia.ros.replay import RecordedOutcomes, recorded_setup, replay
 
 __all__ = ["BagError", "BagRecorder", "RecordedOutcomes", "Recording", "Topics", "read_bag",
-           "replay"]
+           "recorded_setup", "replay"]

@@ -2,10 +2,10 @@
 
 The robot in the bag did what it did; the supervisor's actions are recommendations, recorded
 by the replay adapter. When the bag was recorded by vigia (:class:`~vigia.ros.BagRecorder`), the
-outcomes its actions reported are replayed too, so the replay repeats the run's symptoms and
-decisions. In a foreign bag nothing says what a recommended recovery would have found: its step
-lasts one FP period, observes nothing, and its telemetry goes unmonitored (Table 4 of the paper:
-monitors run only during FP).
+outcomes its actions reported are replayed too, and the run's settings and monitors are used, so
+the replay repeats the run's symptoms and decisions. In a foreign bag nothing says what a
+recommended recovery would have found: its step lasts one FP period, observes nothing, and its
+telemetry goes unmonitored (Table 4 of the paper: monitors run only during FP).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any
 
 from vigia.decision import Decisor
 from vigia.model import POMDP
-from vigia.monitors import Monitor
+from vigia.monitors import Monitor, build_monitors, load_monitors
 from vigia.monitors.base import TIME_RESOLUTION
 from vigia.ros.bag import Recording
 from vigia.supervisor import (
@@ -49,12 +49,28 @@ class RecordedOutcomes:
         return None  # it timed out, or the run ended: the supervisor ends the step itself
 
 
+def recorded_setup(recording: Recording) -> tuple[SupervisorConfig, list[Monitor]]:
+    """The supervisor settings and monitors of the run that vigia recorded in ``recording``
+    (its ``/vigia/run`` header), or vigia's defaults for a bag vigia did not record."""
+    if recording.run is None:
+        return SupervisorConfig(), load_monitors()
+    run, source = recording.run, f"{recording.path}:/vigia/run"
+    config = SupervisorConfig.from_table(
+        {"supervisor": {**run["config"], "decisor": run["decisor"]}}, source)
+    table = {"monitors": {m["name"]: {k: v for k, v in m.items() if k != "name"}
+                          for m in run["monitors"]}}
+    return config, build_monitors(table, source)
+
+
 def replay(recording: Recording, model: POMDP, *, config: SupervisorConfig | None = None,
            monitors: Sequence[Monitor] | None = None, decisor: Decisor | None = None,
            sinks: Iterable[Sink] = ()) -> tuple[RunResult, FakeAdapter]:
     """Run the supervisor over ``recording``; the result, and the adapter whose ``commands``
-    are the recommended actions with their times."""
-    config = config or SupervisorConfig()
+    are the recommended actions with their times. ``config`` and ``monitors`` default to the
+    recorded run's (:func:`recorded_setup`)."""
+    recorded_config, recorded_monitors = recorded_setup(recording)
+    config = config or recorded_config
+    monitors = recorded_monitors if monitors is None else monitors
     run, end = recording.run or {}, recording.end or {}
     start = float(run.get("t_start", recording.samples[0].t))
     until = float(end.get("t_end", max(s.t for s in recording.samples)))
