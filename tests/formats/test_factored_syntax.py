@@ -98,7 +98,7 @@ def test_every_form_parses_to_the_model_built_by_hand():
 
 
 def test_start_forms():
-    head = "actions: a\ncomponents: A B\n"
+    head = "discount: 1\nactions: a\ncomponents: A B\n"
     assert parse_factored(head).start == "nominal"
     assert parse_factored(head + "start: uniform").start == "uniform"
     assert parse_factored(head + "start: nominal").start == "nominal"
@@ -134,14 +134,15 @@ def test_unreadable_files_are_a_clear_error(tmp_path):
 
 def test_read_factored_names_the_file(tmp_path):
     path = tmp_path / "m.pomdp"
-    path.write_text("actions: a\ncomponents: A\ntransition: A : a : arise 2\n")
+    path.write_text("discount: 1\nactions: a\ncomponents: A\ntransition: A : a : arise 2\n")
     with pytest.raises(ParseError) as info:
         read_factored(path)
-    assert str(info.value).startswith(f"{path}:3:")
+    assert str(info.value).startswith(f"{path}:4:27: found '2', expected P(A arises): "
+                                      "probabilities in [0, 1]")
 
 
-HEAD = "actions: go fix\ncomponents: A B\ncomponent: M : x y z\nobservation-components: X\n" \
-       "observable: go : X\n"
+HEAD = ("discount: 1 actions: go fix\ncomponents: A B\ncomponent: M : x y z\n"
+        "observation-components: X\nobservable: go : X\n")
 
 
 @pytest.mark.parametrize(("text", "where", "message"), [
@@ -151,7 +152,8 @@ HEAD = "actions: go fix\ncomponents: A B\ncomponent: M : x y z\nobservation-comp
     ("transition: AA : go : persist", "6:13", "did you mean 'A'"),
     ("transition: A : run : persist", "6:17", "expected '*' or an action (go, fix)"),
     ("transition: A : go : 0.5 0.6 0 1", "6:22", "each row must sum to 1"),
-    ("transition: A : go : arise 1.5", "6:22", "a distribution"),
+    ("transition: A : go : arise 1.5", "6:28", "P(A arises): probabilities in [0, 1]"),
+    ("transition: A : go : clear x", "6:28", "expected P(A clears)"),
     ("transition: A : go : to 1.2 -0.2", "6:22", "probabilities in [0, 1]"),
     ("transition: A : go : to 1 0 0", "6:29", "too many numbers"),
     ("transition: A : go : arise .5", "6:28", "write a leading zero"),
@@ -192,6 +194,7 @@ def test_errors_point_at_file_line_col_and_say_what_was_expected(text, where, me
 @pytest.mark.parametrize(("text", "message"), [
     ("discount: 0.5", "a 'components:' statement"),
     ("components: A", "an 'actions:' statement"),
+    ("components: A actions: a", "a 'discount:' statement"),
 ])
 def test_a_model_needs_components_and_actions(text, message):
     with pytest.raises(ParseError, match=message):

@@ -71,8 +71,8 @@ def _random_model(seed: int) -> FactoredModel:
                    tuple(_random_literal(rng, comps) for _ in range(rng.integers(0, 2))))
         for _ in range(6)
     ]
-    return FactoredModel(comps, obs, ACTIONS, observable, tuple(transitions),
-                         tuple(observations), tuple(rewards), discount=0.9,
+    return FactoredModel(comps, obs, ACTIONS, observable, 0.9, tuple(transitions),
+                         tuple(observations), tuple(rewards),
                          start={"A": [0.3], "B": [0.2, 0.5, 0.3]})
 
 
@@ -183,17 +183,17 @@ def test_names_and_start_of_a_mixed_model():
 def test_start_forms_and_caching():
     base = _random_model(1)
     uniform = FactoredModel(base.components, base.observation_components, base.actions,
-                            base.observable, base.transitions, base.observations,
+                            base.observable, 0.9, base.transitions, base.observations,
                             start="uniform")
     np.testing.assert_allclose(uniform.compile().start, np.full(12, 1 / 12))
     nominal = FactoredModel(base.components, base.observation_components, base.actions,
-                            base.observable, base.transitions, base.observations)
+                            base.observable, 0.9, base.transitions, base.observations)
     assert nominal.compile().start[0] == 1.0
     assert nominal.compile() is nominal.compile()
 
 
 def test_persistence_is_the_default():
-    model = FactoredModel((Component("A"), Component("B")), (), ("a",), {}).compile()
+    model = FactoredModel((Component("A"), Component("B")), (), ("a",), {}, 1.0).compile()
     np.testing.assert_array_equal(model.dense_T(0), np.eye(4))
     np.testing.assert_array_equal(model.dense_O(0), np.ones((4, 1)))
     assert model.observations == ("none",)
@@ -209,7 +209,7 @@ def test_stated_numbers_count_every_rule():
 
 def _model(**changes):
     fields = dict(components=(Component("A"),), observation_components=(Component("X"),),
-                  actions=("a",), observable={"a": ("X",)},
+                  actions=("a",), observable={"a": ("X",)}, discount=0.9,
                   observations=(ObservationRule("X", None, np.array([0.5, 0.5])),))
     fields.update(changes)
     return FactoredModel(**fields)
@@ -276,7 +276,7 @@ def test_binary_values():
 
 
 def test_a_model_too_large_for_the_memory_budget_is_refused_before_allocating():
-    big = FactoredModel(tuple(Component(f"C{i}") for i in range(30)), (), ("a",), {})
+    big = FactoredModel(tuple(Component(f"C{i}") for i in range(30)), (), ("a",), {}, 0.5)
     with pytest.raises(MemoryBudgetError, match=r"1073741824 joint states x 1 actions x 1 "
                                                 r"observations need .* merge or drop"):
         big.compile()

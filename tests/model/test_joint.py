@@ -52,7 +52,7 @@ def test_component_marginals_sum_the_belief_over_states_holding_each_component()
 
 def test_multi_valued_labels_are_components_of_their_own():
     model = FactoredModel((Component("A"), Component("bat", ("ok", "low", "empty"))), (),
-                          ("a",), {}, start={"bat": [0.5, 0.3, 0.2]}).compile()
+                          ("a",), {}, 0.9, start={"bat": [0.5, 0.3, 0.2]}).compile()
     assert state_components(model, model.state_index("A_bat-low")) == {"A", "bat-low"}
     assert component_marginals(model, model.start) == pytest.approx(
         {"A": 0.0, "bat-low": 0.3, "bat-empty": 0.2})

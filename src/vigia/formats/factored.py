@@ -130,6 +130,8 @@ class _Parser:
             raise c.error(first, "a 'components:' statement declaring the state components")
         if not self.actions:
             raise c.error(first, "an 'actions:' statement")
+        if self.discount is None:
+            raise c.error(first, "a 'discount:' statement")
         return FactoredModel(
             components=tuple(self.components),
             observation_components=tuple(self.observation_components),
@@ -138,7 +140,7 @@ class _Parser:
             transitions=tuple(self.transitions),
             observations=tuple(self.observations),
             rewards=tuple(self.rewards),
-            discount=1.0 if self.discount is None else self.discount,
+            discount=self.discount,
             start=self.start,
             source=c.source,
         )
@@ -195,10 +197,9 @@ class _Parser:
         elif token is not None and token.text in ("arise", "clear"):
             if not comp.is_binary:
                 raise self.c.error(token, f"{K}x{K} numbers or 'to', {comp.name} is multi-valued")
-            arise = self.c.number("a probability") if self.c.accept("arise") else 0.0
-            clear = self.c.number("a probability") if self.c.accept("clear") else 0.0
+            arise = self.rate("arise", f"P({comp.name} arises)")
+            clear = self.rate("clear", f"P({comp.name} clears)")
             table = np.array([[1 - arise, arise], [clear, 1 - clear]])
-            self.check(table, token)
         else:
             table = self.probabilities(K * K, token, f"the {K}x{K} table of {comp.name}, 'to', "
                                        "'persist'" + (", 'arise' or 'clear'" if K == 2 else ""))
@@ -339,6 +340,12 @@ class _Parser:
             raise self.c.error(self.c.peek(), f"{count} number(s) for {expected}",
                                "too many numbers")
         return values
+
+    def rate(self, word: str, expected: str) -> float:
+        """The probability after ``word`` (``arise 0.1``); 0 when ``word`` is not there."""
+        if not self.c.accept(word):
+            return 0.0
+        return float(self.probabilities(1, self.c.peek(), expected)[0])
 
     def check(self, table: np.ndarray, token: Token | None) -> None:
         problem = distribution_problem(table)

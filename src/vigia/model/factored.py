@@ -147,10 +147,10 @@ class FactoredModel:
     observation_components: tuple[Component, ...]
     actions: tuple[str, ...]
     observable: Mapping[str, tuple[str, ...]]
+    discount: float
     transitions: tuple[TransitionRule, ...] = ()
     observations: tuple[ObservationRule, ...] = ()
     rewards: tuple[RewardRule, ...] = ()
-    discount: float = 0.95
     start: Start = "nominal"
     source: str = "<factored>"
     _cache: dict[str, object] = field(default_factory=dict, repr=False)
