@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from vigia.model import WILDCARD
+from vigia.sim import rewards
 from vigia.sim.rewards import StepRewards
 
 
@@ -16,7 +18,10 @@ def _brute_force(model, a: int, s: int, s2: int, z: int) -> float:
     return value
 
 
-def test_every_tuple_matches_the_last_matching_entry(make_random_model) -> None:
+@pytest.mark.parametrize("budget", [rewards.TABLE_BUDGET, 0])
+def test_every_tuple_matches_the_last_matching_entry(make_random_model, monkeypatch,
+                                                     budget: int) -> None:
+    monkeypatch.setattr(rewards, "TABLE_BUDGET", budget)  # 0: match entries per step
     model = make_random_model(4)
     lookup = StepRewards(model)
     grid = np.array(np.meshgrid(*(range(n) for n in (2, 4, 4, 3)), indexing="ij"))

@@ -14,12 +14,26 @@ import numpy as np
 
 from vigia.decision.base import Decision, Decisor
 from vigia.model import POMDP
-from vigia.sim.simulator import ObservingDecisor
 
 #: The robot's recoveries in the order a round-robin tries them, and when it gives up.
 ROBOT_RECOVERIES = ("NP", "MA", "RL", "GO")
 #: Nav2's default ``number_of_retries`` of its navigate-to-pose tree.
 NAV2_RETRIES = 6
+
+
+class ObservingDecisor(Decisor):
+    """A decisor that also reads each step's observations, not only the belief.
+
+    Baselines that react to raw symptoms (a round-robin of recoveries) are such; the simulator
+    calls :meth:`start_batch` before a batch of episodes and :meth:`observe_batch` after each
+    step.
+    """
+
+    def start_batch(self, size: int) -> None:
+        """Begin ``size`` episodes; called before their first decision."""
+
+    def observe_batch(self, actions: np.ndarray, observations: np.ndarray) -> None:
+        """Take note of the actions done and observations got in the last step."""
 
 
 class ConstantAction(Decisor):

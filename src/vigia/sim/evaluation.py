@@ -144,7 +144,7 @@ def evaluate(
     steps = simulator.horizon * (episodes * len(chosen)
                                  + sweep_episodes * len(dual) * len(thresholds)) * len(starts)
     bar = tqdm(total=steps, unit="step", unit_scale=True, file=sys.stderr, disable=not progress,
-               desc="evaluate")
+               desc="evaluate", mininterval=0.5)
     policy: dict[str, float] = {}
     fixed: dict[str, Decisor] = {b.name: b for b in baselines}
     for name in chosen:
@@ -166,12 +166,12 @@ def evaluate(
             if name in dual:
                 tries = []
                 for k in thresholds:
-                    bar.set_description(f"sweep {name} K={k:g} {start_name}")
+                    bar.set_description(f"sweep {name} K={k:g} {start_name}", refresh=False)
                     returns = simulator.run(decisor(name, k), start, sweep, bar.update)
                     tries.append(Row.of(name, start_name, returns, k))
                 swept.extend(tries)
                 K = max(tries, key=lambda r: r.mean).K
-            bar.set_description(f"{name} {start_name}")
+            bar.set_description(f"{name} {start_name}", refresh=False)
             returns = simulator.run(decisor(name, K), start, full, bar.update)
             results.append(Row.of(name, start_name, returns, K))
     bar.close()

@@ -18,8 +18,10 @@ import numpy as np
 
 from vigia.belief import BeliefUpdater
 from vigia.decision.base import Decisor
+from vigia.decision.comdp import Omniscient
 from vigia.errors import ConfigError
 from vigia.model import POMDP
+from vigia.sim.baselines import ConstantAction, ObservingDecisor, RoundRobinRecovery
 from vigia.sim.events import BLOCK, CommonDraws, RowSampler
 from vigia.sim.rewards import StepRewards
 
@@ -28,6 +30,8 @@ TAIL_TOLERANCE = 0.01
 #: Beliefs held at once (episodes x states); larger batches are run in chunks of blocks.
 BELIEF_BUDGET = 1 << 22
 START_NAMES = ("nominal", "random")
+#: Decisors that never read the belief: no beliefs are kept for them.
+BLIND = (Omniscient, ConstantAction, RoundRobinRecovery)
 
 
 @dataclass(frozen=True)
@@ -53,21 +57,6 @@ def standard_starts(model: POMDP) -> dict[str, Start]:
     belief = model.start if np.all(model.start > 0) else uniform
     return {"nominal": Start("nominal", nominal, nominal),
             "random": Start("random", uniform, belief)}
-
-
-class ObservingDecisor(Decisor):
-    """A decisor that also reads each step's observations, not only the belief.
-
-    Baselines that react to raw symptoms (a round-robin of recoveries) are such; the simulator
-    calls :meth:`start_batch` before a batch of episodes and :meth:`observe_batch` after each
-    step.
-    """
-
-    def start_batch(self, size: int) -> None:
-        """Begin ``size`` episodes; called before their first decision."""
-
-    def observe_batch(self, actions: np.ndarray, observations: np.ndarray) -> None:
-        """Take note of the actions done and observations got in the last step."""
 
 
 def horizon_for(discount: float, max_abs_reward: float, tolerance: float) -> int:
@@ -119,12 +108,17 @@ class Simulator:
 
     def _run_chunk(self, decisor: Decisor, start: Start, draws: CommonDraws,
                    blocks: list[int], progress: Callable[[int], object] | None) -> np.ndarray:
-        S, gamma = self.model.num_states, self.model.discount
+        model = self.model
+        S, A, Z = model.num_states, model.num_actions, model.num_observations
         stream = draws.uniforms(blocks)
         first = next(stream)
         n = first.size
         state = np.minimum(np.searchsorted(np.cumsum(start.state), first, side="right"), S - 1)
-        belief = np.broadcast_to(start.belief, (n, S)).copy()
+        # Episodes with the same history share one belief: ``beliefs[history[i]]`` is episode
+        # i's. Each belief is updated once per step, however many episodes share it.
+        beliefs = start.belief[None, :].copy()
+        history = np.zeros(n, dtype=np.int64)
+        blind = isinstance(decisor, BLIND)
         decisor.reset()
         observing = isinstance(decisor, ObservingDecisor)
         if observing:
@@ -132,16 +126,25 @@ class Simulator:
         returns = np.zeros(n)
         weight = 1.0
         for step in range(self.horizon):
-            action = np.asarray(decisor.decide_batch(belief, state), dtype=np.int64)
+            if blind:
+                action = decisor.decide_batch(np.broadcast_to(start.belief, (n, S)), state)
+            elif observing:  # its memory is per episode: one belief row per episode
+                action = decisor.decide_batch(beliefs[history], state)
+            else:
+                action = decisor.decide_batch(beliefs)[history]
+            action = np.asarray(action, dtype=np.int64)
             uniforms = next(stream)
             next_state = self._transitions.sample(action * S + state, uniforms[:, 0])
             observation = self._observations.sample(action * S + next_state, uniforms[:, 1])
             returns += weight * self.rewards(action, state, next_state, observation)
-            weight *= gamma
-            if step + 1 < self.horizon:
-                belief = self.updater.update_batch(belief, action, observation)
-                if observing:
-                    decisor.observe_batch(action, observation)
+            weight *= model.discount
+            if step + 1 < self.horizon and not blind:
+                keys, history = np.unique((history * A + action) * Z + observation,
+                                          return_inverse=True)
+                parent, key = np.divmod(keys, A * Z)
+                beliefs = self.updater.update_batch(beliefs[parent], *np.divmod(key, Z))
+            if observing:
+                decisor.observe_batch(action, observation)
             state = next_state
             if progress is not None:
                 progress(n)
