@@ -8,6 +8,7 @@ every supervision step, recoveries shaded, and the observation components undern
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,7 +17,9 @@ import numpy as np
 from vigia.plots import PALETTE, save_figure
 
 if TYPE_CHECKING:
-    from vigia.supervisor import RunResult
+    from matplotlib.axes import Axes
+
+    from vigia.supervisor import RunResult, StepRecord
 
 RECOVERY_COLORS = {"NP": PALETTE[2], "RL": PALETTE[3], "GO": PALETTE[1], "MA": PALETTE[5],
                    "SH": "crimson", "GU": "black"}
@@ -44,20 +47,27 @@ def plot_replay(result: RunResult, path: str | Path, title: str) -> Path:
         fired = np.array([at(y.t) for step in steps for y in step.symptoms]).reshape(-1, 2)
         if len(fired):
             ax.plot(fired[:, 0], fired[:, 1], "x", color="crimson", ms=6, label="symptom")
-        for step in steps:
-            if step.action in RECOVERY_COLORS:
-                x, y = at(step.t_start)
-                ax.plot(x, y, "s", color=RECOVERY_COLORS[step.action], ms=8)
-                ax.annotate(step.action, (x, y), xytext=(4, -12), textcoords="offset points",
-                            color=RECOVERY_COLORS[step.action], fontweight="bold")
+        recoveries = [step for step in steps if step.action in RECOVERY_COLORS]
+        for k, step in enumerate(recoveries):  # labels stacked: recoveries happen in one place
+            x, y = at(step.t_start)
+            ax.plot(x, y, "s", color=RECOVERY_COLORS[step.action], ms=8)
+            ax.annotate(step.action, (x, y), xytext=(6, -14 - 11 * (k % 4)),
+                        textcoords="offset points", color=RECOVERY_COLORS[step.action],
+                        fontweight="bold")
         ax.legend(loc="best", fontsize=8)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title)
 
-    belief = fig.add_subplot(grid[0, 1])
-    observed = fig.add_subplot(grid[1, 1], sharex=belief)
+    belief_panels(fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1]), steps)
+    return save_figure(fig, path, dpi=110)
+
+
+def belief_panels(belief: Axes, observed: Axes, steps: Sequence[StepRecord]) -> None:
+    """Each component's probability after every step, recoveries shaded, on ``belief``; the
+    observation components of each step on ``observed`` (which shares the time axis)."""
+    observed.sharex(belief)
     if steps:
         ends = np.array([s.t_end for s in steps])
         for k, component in enumerate(steps[0].marginals):
@@ -72,8 +82,7 @@ def plot_replay(result: RunResult, path: str | Path, title: str) -> Path:
     belief.set_ylim(-0.02, 1.02)
     belief.set_ylabel("P(component)")
     belief.legend(loc="upper left", ncol=4, fontsize=8)
-    belief.set_title("belief over the exception components (recommended recoveries shaded)")
+    belief.set_title("belief over the exception components (recoveries shaded)")
     observed.set_yticks(range(len(OBSERVATIONS)), OBSERVATIONS)
     observed.set_ylim(-0.5, len(OBSERVATIONS) - 0.5)
     observed.set_xlabel("time (s)")
-    return save_figure(fig, path, dpi=110)
