@@ -171,3 +171,36 @@ def test_float32_tracks_float64_over_long_runs():
 def test_only_float_precisions():
     with pytest.raises(VigiaError, match="float64 or float32, not int64"):
         BeliefUpdater(random_model(0), dtype=np.int64)
+
+
+def test_kronecker_factors_are_found_exactly():
+    from vigia.belief.exact import kronecker_factors
+
+    rng = np.random.default_rng(8)
+    F, G = rng.dirichlet(np.ones(4), size=4), rng.dirichlet(np.ones(8), size=8)
+    found = kronecker_factors(np.kron(F, G))
+    assert found is not None
+    np.testing.assert_allclose(np.kron(*found), np.kron(F, G), atol=1e-15)
+    assert found[0].shape == (4, 4)
+    assert kronecker_factors(rng.dirichlet(np.ones(32), size=32)) is None
+    assert kronecker_factors(np.eye(7)) is None  # a prime size has no factors
+
+
+def test_kronecker_batches_equal_plain_products():
+    """A model whose transitions are Kronecker products updates as the plain product does."""
+    rng = np.random.default_rng(9)
+    S, Z = 64, 3
+    T = tuple(np.kron(rng.dirichlet(np.ones(8), 8), rng.dirichlet(np.ones(8), 8))
+              for _ in range(2))
+    O = tuple(rng.dirichlet(np.ones(Z), size=S) for _ in range(2))
+    model = POMDP(tuple(f"s{i}" for i in range(S)), ("a0", "a1"), ("z0", "z1", "z2"), 0.9,
+                  np.full(S, 1.0 / S), T, O, RewardRules.from_rows([]))
+    updater = BeliefUpdater(model)
+    assert all(f is not None for f in updater._factors)
+    beliefs = rng.dirichlet(np.ones(S), size=50)
+    actions, obs = rng.integers(2, size=50), rng.integers(Z, size=50)
+    expected = np.array([eq6(model, b, a, z) for b, a, z in zip(beliefs, actions, obs,
+                                                                 strict=True)])
+    np.testing.assert_allclose(updater.update_batch(beliefs, actions, obs), expected,
+                               rtol=1e-12)
+    np.testing.assert_allclose(updater.predict_batch(beliefs, 1), beliefs @ T[1], rtol=1e-12)

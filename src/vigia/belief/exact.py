@@ -5,6 +5,11 @@ CSR for sparse models), a product with the column ``O[a][:, z]``, a normalizatio
 grouped by action, so each group is one matrix product (BLAS, or a sparse product); a compiled
 kernel then applies each row's observation column and normalizes it in one pass, writing the
 rows back in place. Zero columns of ``O`` mark the observations an action cannot produce.
+
+Transitions of independent components are Kronecker products, ``T[a] = kron(F, G)`` (on the
+robot model, FP's: the components before and after LST's parents): then a batch's product is
+two small ones, ``S (m + n)`` multiply-adds per belief instead of ``S**2``
+(:func:`kronecker_factors` finds them in the flat matrix, exactly, for any model).
 """
 
 from __future__ import annotations
@@ -31,6 +36,26 @@ def describe_belief(model: POMDP, belief: np.ndarray, top: int = 3) -> str:
     """The ``top`` most likely states with their probabilities, e.g. ``RT_PP 0.62, PP 0.30``."""
     order = np.argsort(-belief, kind="stable")[:top]
     return ", ".join(f"{model.states[s]} {belief[s]:.3g}" for s in order if belief[s] > 0)
+
+
+def kronecker_factors(T: np.ndarray, tol: float = 1e-13) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(F, G)`` with ``kron(F, G) == T`` within ``tol`` entrywise, ``F`` as small as the
+    fewest multiply-adds allow, or None where ``T`` is no such product.
+
+    ``T[i*n + k, j*n + l] = F[i, j] G[k, l]``: rearranged as ``R[(i, j), (k, l)]`` it is the
+    rank-one ``vec(F) vec(G)^T``, read off the row and column of its largest entry.
+    """
+    S = T.shape[0]
+    sizes = sorted((m for m in range(2, S) if S % m == 0), key=lambda m: (m + S // m, m))
+    for m in sizes:
+        n = S // m
+        R = T.reshape(m, n, m, n).transpose(0, 2, 1, 3).reshape(m * m, n * n)
+        i, j = np.unravel_index(np.argmax(R), R.shape)
+        F = (R[:, j] / R[i, j]).reshape(m, m)
+        G = R[i].reshape(n, n)
+        if np.abs(np.kron(F, G) - T).max() <= tol:
+            return F, G
+    return None
 
 
 @numba.njit(cache=True, nogil=True)
@@ -88,6 +113,16 @@ class BeliefUpdater:
             sp.csr_array(sp.csr_array(t).T, dtype=self.dtype) if self._sparse
             else model.dense_T(a).astype(self.dtype) for a, t in enumerate(model.T)
         ]
+        # (F^T, G) where T[a] = kron(F, G) saves at least three quarters of a batch's work.
+        self._factors: list[tuple[np.ndarray, np.ndarray] | None] = []
+        for a in range(model.num_actions):
+            found = None if self._sparse else kronecker_factors(model.dense_T(a))
+            if found is not None and 4 * sum(f.shape[0] for f in found) > self.num_states:
+                found = None
+            self._factors.append(None if found is None else
+                                 (np.ascontiguousarray(found[0].T, dtype=self.dtype),
+                                  found[1].astype(self.dtype)))
+        self._scratch = [np.empty(0, dtype=self.dtype), np.empty(0, dtype=self.dtype)]
         #: Row ``a * Z + z`` is the column ``O[a][:, z]``.
         self._columns = np.ascontiguousarray(
             np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]),
@@ -135,10 +170,29 @@ class BeliefUpdater:
         """``beliefs T[a]`` for beliefs ``(B, S)`` and one action: the predicted beliefs."""
         return self._predict_rows(self._beliefs(beliefs, 2), self._action(action))
 
-    def _predict_rows(self, beliefs: np.ndarray, a: int) -> np.ndarray:
+    def _predict_rows(self, beliefs: np.ndarray, a: int, out: np.ndarray | None = None
+                      ) -> np.ndarray:
+        """``beliefs T[a]``, into ``out`` where given (dense models)."""
+        factors = self._factors[a]
+        if factors is not None:
+            # beliefs @ kron(F, G) as (B, m, n): G on the last axis, then F on the middle one.
+            Ft, G = factors
+            B, m, n = beliefs.shape[0], Ft.shape[0], G.shape[0]
+            inner = np.matmul(beliefs.reshape(B, m, n), G,
+                              out=self._work(0, B * m * n).reshape(B, m, n))
+            out = np.empty(beliefs.shape, dtype=self.dtype) if out is None else out
+            np.matmul(Ft, inner, out=out.reshape(B, m, n))
+            return out
         if self._sparse:
             return np.ascontiguousarray((self._transition[a] @ beliefs.T).T)
-        return beliefs @ self._transition[a]
+        return np.matmul(beliefs, self._transition[a], out=out)
+
+    def _work(self, slot: int, size: int) -> np.ndarray:
+        """A flat work array of ``size`` entries, kept between calls: products written into
+        memory already in use run about twice as fast as into fresh arrays."""
+        if self._scratch[slot].size < size:
+            self._scratch[slot] = np.empty(size, dtype=self.dtype)
+        return self._scratch[slot][:size]
 
     def observation_probabilities(self, belief: np.ndarray, action: int | str) -> np.ndarray:
         """``Pr(z | b, a)`` for every observation, shape ``(Z,)``."""
@@ -200,7 +254,9 @@ class BeliefUpdater:
         bounds = np.r_[0, np.cumsum(np.bincount(actions, minlength=A))]
         for a in np.flatnonzero(np.diff(bounds)):
             rows = order[bounds[a]:bounds[a + 1]]
-            predicted = self._predict_rows(beliefs if rows.size == B else beliefs[rows], a)
+            work = self._work(1, rows.size * self.num_states).reshape(rows.size, -1)
+            predicted = self._predict_rows(beliefs if rows.size == B else beliefs[rows], a,
+                                           out=work)
             _observe_and_normalize(predicted, self._columns, a * Z + observations[rows], rows,
                                    out, failed)
         for i in np.flatnonzero(failed):
