@@ -84,10 +84,10 @@ class FollowPath(Behavior):
         if nav.arrived():
             world.end_task("reached" if world.truly_at_goal() else "wrong-place")
             return STOP
-        if nav.path is None and not nav.replan():
+        if nav.route is None and not nav.replan():
             return STOP
-        assert nav.path is not None
-        return nav.follower.command(nav.pose, nav.path, world.points, world.time)
+        assert nav.route is not None
+        return nav.follower.command(nav.pose, nav.route, world.points, world.time)
 
 
 class GoOpening(Behavior):
@@ -129,16 +129,17 @@ class NewPath(Behavior):
         nav, spec = self.world.nav, self.spec
         ahead = self.world.point_ahead(spec.block_ahead + spec.block_radius)
         nav.planner.mark_blocked(*ahead, spec.block_radius)
-        old = nav.path
+        old = nav.path, nav.route
         if nav.replan():
             return self.finish(f"new route of {nav.to_go():.1f} m around ({ahead[0]:.1f}, "
                                f"{ahead[1]:.1f})", "ALT")
-        nav.path = old
+        nav.path, nav.route = old
         return self.finish(f"no route around ({ahead[0]:.1f}, {ahead[1]:.1f})")
 
 
 class Relocalize(Behavior):
-    """RL: stand still while another method (a global localization) finds the robot."""
+    """RL: stand still while another method (a global localization) finds the robot; replan if
+    that puts it more than ``REJOIN`` m off its path."""
 
     action = "RL"
 
@@ -146,8 +147,7 @@ class Relocalize(Behavior):
         if self.elapsed < self.spec.relocalize_time:
             return STOP
         before = self.world.localization_error()
-        self.world.nav.localizer.relocalize(self.world.sim.pose)
-        self.world.nav.replan()
+        self.world.relocalize()
         return self.finish(f"relocalized (the estimate was {before[0]:.2f} m, "
                            f"{math.degrees(before[1]):.0f} deg off)")
 
@@ -182,7 +182,8 @@ class MoveAway(Behavior):
 
 
 class SendHelp(Behavior):
-    """SH: call for assistance and wait; whoever comes repairs a hardware fault."""
+    """SH: call for assistance and wait; whoever comes repairs a hardware fault, tells the robot
+    where it is and points it the right way (it cannot move what blocks the path)."""
 
     action = "SH"
 
@@ -190,6 +191,8 @@ class SendHelp(Behavior):
         if self.elapsed < self.spec.help_delay:
             return STOP
         repaired = self.world.repair()
+        self.world.nav.localizer.relocalize(self.world.sim.pose)
+        self.world.nav.replan()
         return self.finish(f"help came after {self.spec.help_delay:g} s"
                            + (f" and repaired {repaired}" if repaired else ", nothing to repair"))
 

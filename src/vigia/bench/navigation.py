@@ -35,7 +35,10 @@ class Navigation:
         self.goals, self.planner = goals, planner
         self.follower, self.localizer = follower, localizer
         self.index = 0
+        #: The plan the stack publishes, and the route its controller follows: the same but
+        #: after a ``wrong-way`` fault (a stale route, followed the wrong way).
         self.path: np.ndarray | None = None
+        self.route: np.ndarray | None = None
         self.results: list[GoalResult] = []
 
     @property
@@ -54,8 +57,15 @@ class Navigation:
         """Plan from the estimate to the current goal; False (and no plan) when there is none."""
         goal = self.goal
         self.path = None if goal is None else self.planner.plan(tuple(self.pose[:2]), goal)
+        self.route = self.path
         self.follower.reset()
         return self.path is not None
+
+    def off_path(self) -> float:
+        """How far the estimate is from the plan (infinite without one)."""
+        if self.path is None:
+            return math.inf
+        return float(np.hypot(*(self.path - self.pose[:2]).T).min())
 
     def to_go(self) -> float:
         """Distance left along the plan (straight to the goal without one)."""

@@ -27,8 +27,8 @@ from vigia.bench.simulation import Obstacle, RobotSpec
 from vigia.errors import ConfigError, UnknownNameError, did_you_mean
 from vigia.monitors.config import read_config
 
-FAULT_KINDS = ("motor", "kidnap", "heading")
-ENDINGS = ("reached", "SH", "GU")
+FAULT_KINDS = ("motor", "kidnap", "heading", "wrong-way")
+ENDINGS = ("reached", "GU")
 _TOP_KEYS = ("description", "floor", "start", "heading", "goals", "time_limit", "step_time",
              "expect", "obstacles", "faults", "robot", "localization", "controller",
              "behaviors", "monitors", "supervisor")
@@ -38,7 +38,8 @@ _TOP_KEYS = ("description", "floor", "start", "heading", "goals", "time_limit", 
 class Fault:
     """Something that goes wrong at time ``at``: the motor drops to ``factor`` of its speed
     (until Send Help), the robot is carried to ``place`` facing ``heading`` degrees (a kidnap),
-    or the localization turns its estimate by ``heading`` degrees."""
+    the localization turns its estimate by ``heading`` degrees, or the controller follows a
+    stale route back to the start (``wrong-way``) while the plan it publishes is right."""
 
     kind: str
     at: float
@@ -51,6 +52,8 @@ class Fault:
             return f"motor at {self.factor:.0%}"
         if self.kind == "kidnap":
             return f"kidnapped to {self.place!r}"
+        if self.kind == "wrong-way":
+            return "follows a stale route"
         return f"estimate turned {self.heading:g} deg"
 
 
@@ -110,12 +113,14 @@ def load_scenario(name: str) -> Scenario:
     :class:`ConfigError` naming the file and the key."""
     path = scenario_path(name)
     source = str(path)
+    text = path.read_text(encoding="utf-8")
     try:
-        table = tomllib.loads(path.read_text(encoding="utf-8"))
+        table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         where = re.search(r"\(at line (\d+), column (\d+)\)", str(error))
-        place = f"{source}:{where[1]}:{where[2]}" if where else source
-        raise ConfigError(f"{place}: not valid TOML: {str(error).split(' (at')[0]}") from None
+        line, col = (where[1], where[2]) if where else (text.count("\n") + 1, 1)
+        raise ConfigError(f"{source}:{line}:{col}: not valid TOML: "
+                          f"{str(error).split(' (at')[0]}") from None
     try:
         return _scenario(path.stem, table, source, path.parent)
     except ConfigError as error:

@@ -24,6 +24,8 @@ from vigia.supervisor.telemetry import Telemetry
 
 #: How near the true goal the robot must be for a task to count as reached.
 REACHED = 0.5
+#: Farther than this from its path (after a relocalization) the robot plans anew.
+REJOIN = 1.0
 #: The base's bumper reflex, whatever the navigation commands: on contact it holds the robot
 #: still for ``BUMPER_HOLD`` s (a safety stop), then backs off at ``BACK_OFF_SPEED`` for
 #: ``BACK_OFF_TIME`` s and hands control back.
@@ -123,6 +125,10 @@ class BenchWorld:
                 assert fault.place is not None
                 x, y = self.scenario.floor.place(fault.place)
                 self.sim.teleport((x, y, math.radians(fault.heading)))
+            elif fault.kind == "wrong-way":  # follow a stale route back to the start
+                self.nav.route = self.nav.planner.plan(tuple(self.nav.pose[:2]),
+                                                       self.scenario.start[:2])
+                self.nav.follower.reset()
             else:  # "heading": the localization turns its estimate
                 self.nav.localizer.displace(np.array([0.0, 0.0, math.radians(fault.heading)]))
             self.log.events.append((self.time, fault.describe(), self.sim.pose))
@@ -144,6 +150,13 @@ class BenchWorld:
             return ""
         self.motor = 1.0
         return "the motor"
+
+    def relocalize(self) -> None:
+        """Reset the estimate near the truth; replan when that puts the robot off its path."""
+        self.nav.localizer.relocalize(self.sim.pose)
+        self.nav.follower.reset()
+        if self.nav.off_path() > REJOIN:
+            self.nav.replan()
 
     def localization_error(self) -> tuple[float, float]:
         return self.nav.localizer.error(self.sim.pose)

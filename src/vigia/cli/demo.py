@@ -1,0 +1,28 @@
+"""``vigia demo``: the paper's first scene end to end, a corridor blocked on the robot's path."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+HELP = "the blocked-corridor scene of the paper on the bench, decisions printed as they happen"
+SCENARIO = "blocked-corridor"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seed", type=int, default=0, help="the run's random seed (default 0)")
+    parser.add_argument("--out", type=Path, default=Path("runs/demo"),
+                        help="folder for the trace and the figure (default ./runs/demo)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from vigia.bench.scenario import load_scenario
+    from vigia.cli.run import DecisionPrinter, supervise
+
+    scenario = load_scenario(SCENARIO)
+    print(f"{scenario.name}: {scenario.description}")
+    print("the supervisor's decisions (steps of quiet navigation left out):")
+    options = argparse.Namespace(seed=args.seed, out=args.out, bag=None, decisor=None,
+                                 model=None)
+    supervise(scenario, options, printer=DecisionPrinter())
+    return 0

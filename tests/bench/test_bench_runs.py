@@ -1,0 +1,51 @@
+"""Supervised bench runs with the embedded model: the behaviours the paper's section 6.1 shows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vigia.bench.runner import BenchRun, run_scenario
+from vigia.bench.scenario import load_scenario
+from vigia.model.robot import robot_model
+
+
+def _run(name: str, seed: int) -> BenchRun:
+    return run_scenario(load_scenario(name), robot_model(), seed=seed)
+
+
+@pytest.mark.parametrize(("name", "seed"), [("nominal", 0), ("nominal", 1), ("nominal", 2),
+                                            ("nominal-long", 3), ("nominal-rooms", 4)])
+def test_nominal_runs_reach_their_goals_without_recovery(name: str, seed: int) -> None:
+    run = _run(name, seed)
+    assert run.reached_goal and run.ending == "reached"
+    assert set(run.actions) == {"FP"}
+    assert run.duration < load_scenario(name).time_limit
+
+
+def test_blocked_corridor_takes_go_then_np_and_gets_there() -> None:
+    run = _run("blocked-corridor", 0)
+    assert run.reached_goal
+    assert run.recoveries == ["GO", "NP"]
+    go, np_ = (next(s for s in run.result.steps if s.action == a) for a in ("GO", "NP"))
+    assert go.outcome == frozenset() and np_.outcome == {"ALT"}
+    before_go = [s for s in run.result.steps if s.t_end <= go.t_start]
+    assert any("EPM" in s.observation for s in before_go)  # the position monitor fired
+
+
+def test_degraded_motor_sends_for_help_then_arrives() -> None:
+    run = _run("degraded-motor", 0)
+    assert run.reached_goal and "SH" in run.recoveries
+    sh = next(s for s in run.result.steps if s.action == "SH")
+    assert "repaired the motor" in sh.outcome_note
+
+
+def test_wrong_direction_is_put_right_by_a_new_path() -> None:
+    run = _run("wrong-direction", 0)
+    assert run.reached_goal and "NP" in run.recoveries
+
+
+def test_runs_are_deterministic_per_seed() -> None:
+    a, b = _run("blocked-corridor", 5), _run("blocked-corridor", 5)
+    assert a.actions == b.actions
+    assert np.array_equal(np.array(a.world.log.truth), np.array(b.world.log.truth))
