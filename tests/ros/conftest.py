@@ -40,7 +40,8 @@ def corridor_samples(seconds: float = 40.0, block_at: float = 4.0) -> list[Telem
 def write(path: Path, samples: Sequence[Telemetry], *, storage: str = "mcap",
           odom: str = "/odom", odom_type: str = m.ODOMETRY, cmd_vel: str | None = "/cmd_vel",
           plan: str | None = "/plan", goal: str | None = "/goal_pose",
-          stamp_offset: Callable[[float], float] = lambda t: 0.0, blob: bool = False) -> Path:
+          stamp_offset: Callable[[float], float] = lambda t: 0.0, blob: bool = False,
+          stamped_cmd: bool = False) -> Path:
     """A bag of ``samples`` on Nav2's topics (``None`` leaves a topic out). Header stamps are
     ``t + stamp_offset(t)``, log times ``t``."""
     store = typestore()
@@ -49,7 +50,8 @@ def write(path: Path, samples: Sequence[Telemetry], *, storage: str = "mcap",
         def conn(topic: str | None, kind: str):  # type: ignore[no-untyped-def]
             return writer.add_connection(topic, kind, typestore=store) if topic else None
 
-        c_odom, c_cmd = conn(odom, odom_type), conn(cmd_vel, m.TWIST)
+        cmd_type = m.TWIST_STAMPED if stamped_cmd else m.TWIST
+        c_odom, c_cmd = conn(odom, odom_type), conn(cmd_vel, cmd_type)
         c_plan, c_goal = conn(plan, m.PATH), conn(goal, m.POSE_STAMPED)
         c_blob = conn("/acme/blob", BLOB) if blob else None
         for k, s in enumerate(samples):
@@ -59,7 +61,10 @@ def write(path: Path, samples: Sequence[Telemetry], *, storage: str = "mcap",
             if k == 0 and c_goal is not None and s.goal is not None:
                 writer.write(c_goal, ns, store.serialize_cdr(m.goal(s.t, s.goal), m.POSE_STAMPED))
             if c_cmd is not None:
-                writer.write(c_cmd, ns, store.serialize_cdr(m.command(s), m.TWIST))
+                cmd = m.command(s)
+                if stamped_cmd:
+                    cmd = store.types[cmd_type](header=m.header(s.t, "base_link"), twist=cmd)
+                writer.write(c_cmd, ns, store.serialize_cdr(cmd, cmd_type))
             if c_blob is not None:
                 blob_msg = store.types[BLOB](data=np.zeros(3, dtype=np.uint8), note="x")
                 writer.write(c_blob, ns, store.serialize_cdr(blob_msg, BLOB))

@@ -31,6 +31,11 @@ def test_a_nav2_bag_becomes_telemetry(tmp_path, write_bag, corridor_telemetry, s
     assert bag.warnings == () and bag.run is None and bag.steps == ()
 
 
+def test_stamped_commands_are_read_too(tmp_path, write_bag, corridor_telemetry):
+    bag = read_bag(write_bag(tmp_path / "run", corridor_telemetry(2.0), stamped_cmd=True))
+    assert [s.v_cmd for s in bag.samples] == [0.3] * 21
+
+
 def test_the_bag_file_itself_can_be_named(tmp_path, write_bag, corridor_telemetry):
     folder = write_bag(tmp_path / "run", corridor_telemetry(2.0))
     assert len(read_bag(folder / "run.mcap").samples) == 21
