@@ -29,7 +29,7 @@ EntropyOf = Literal["state", "action"]
 def _negative_plogp(p: np.ndarray) -> np.ndarray:
     """``-sum p log p`` over the last axis, for unnormalized rows too (0 log 0 = 0)."""
     logs = np.log(p, out=np.zeros_like(p), where=p > 0.0)
-    return -np.einsum("...i,...i->...", p, logs)
+    return -np.einsum("...i,...i->...", p, logs) + 0.0  # + 0.0: no -0.0 in the reasons
 
 
 class DualMode(Decisor):
@@ -85,7 +85,8 @@ class DualMode(Decisor):
             else:
                 joint = _negative_plogp(predicted @ self._joint[a])
             found[:, a] = joint - _negative_plogp(predicted @ self._observations[a])
-        return found / self._scale
+        # H(X | z) >= 0; rounding can leave -1e-16 where it is 0.
+        return np.maximum(found / self._scale, 0.0)
 
     def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
         h = float(self.entropy(belief))
