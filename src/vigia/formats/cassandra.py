@@ -20,6 +20,7 @@ import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from itertools import repeat
 from pathlib import Path
 
@@ -595,7 +596,8 @@ class _Body:
         cur = Cursor(tokens, self.source, self.text)
         last_line, seq = -1, 0
         statements: dict[str, Callable[[Cursor, int, int], None]] = {
-            "T": self._transition, "O": self._observation, "R": self._reward}
+            "T": partial(self._distributions, self.T, "state"),
+            "O": partial(self._distributions, self.O, "observation"), "R": self._reward}
         while not cur.at_end():
             if cur.i in breaks:
                 cur.i += 1
@@ -617,43 +619,23 @@ class _Body:
     def _context(self, cur: Cursor, start: int) -> str:
         return "'" + " ".join(t.text for t in cur.tokens[start:cur.i]) + "'"
 
-    def _transition(self, cur: Cursor, line: int, seq: int) -> None:
+    def _distributions(self, table: _Table, cols: str, cur: Cursor, line: int,
+                       seq: int) -> None:
+        """``T: a [: s [: s' p | row] | matrix]``, or the same for O (columns: observations)."""
         start = cur.i - 2
-        head, S = self.head, self.head.num("state")
+        head, S, C = self.head, self.head.num("state"), self.head.num(cols)
         a = head.id(cur, "action")
         if not cur.accept(":"):
-            self._matrix(self.T, cur, a, S, S, line, seq, self._context(cur, start))
+            self._matrix(table, cur, a, S, C, line, seq, self._context(cur, start))
             return
-        s = head.id(cur, "state")
+        r = head.id(cur, "state")
         if cur.accept(":"):
-            s2 = head.id(cur, "state")
-            self.T.entry(a, s, s2, float(_probabilities(cur, 1, self._context(cur, start))[0]),
-                         line, seq)
+            c = head.id(cur, cols)
+            table.entry(a, r, c, float(_probabilities(cur, 1, self._context(cur, start))[0]),
+                        line, seq)
             return
-        what = self._context(cur, start)
-        token = cur.peek()
-        if token is not None and token.text == "reset":
-            cur.i += 1
-            row = head.start
-        else:
-            row = self._row(cur, S, what)
-        self.T.block(a, s, np.arange(S), row, line, seq)
-
-    def _observation(self, cur: Cursor, line: int, seq: int) -> None:
-        start = cur.i - 2
-        head, S, Z = self.head, self.head.num("state"), self.head.num("observation")
-        a = head.id(cur, "action")
-        if not cur.accept(":"):
-            self._matrix(self.O, cur, a, S, Z, line, seq, self._context(cur, start))
-            return
-        s2 = head.id(cur, "state")
-        if cur.accept(":"):
-            z = head.id(cur, "observation")
-            self.O.entry(a, s2, z, float(_probabilities(cur, 1, self._context(cur, start))[0]),
-                         line, seq)
-            return
-        self.O.block(a, s2, np.arange(Z), self._row(cur, Z, self._context(cur, start)),
-                     line, seq)
+        table.block(a, r, np.arange(C), self._row(table, cur, C, self._context(cur, start)),
+                    line, seq)
 
     def _reward(self, cur: Cursor, line: int, seq: int) -> None:
         start = cur.i - 2
@@ -674,11 +656,14 @@ class _Body:
         z = head.id(cur, "observation")
         self.rules.block(a, s, s2, z, _numbers(cur, 1, self._context(cur, start)), line, seq)
 
-    def _row(self, cur: Cursor, n: int, what: str) -> np.ndarray:
+    def _row(self, table: _Table, cur: Cursor, n: int, what: str) -> np.ndarray:
         token = cur.peek()
         if token is not None and token.text == "uniform":
             cur.i += 1
             return np.full(n, 1.0 / n)
+        if token is not None and token.text == "reset" and table is self.T:
+            cur.i += 1
+            return self.head.start
         if token is not None and token.text in ("identity", "reset"):
             raise cur.error(token, f"'uniform' or {n} probabilities for {what}",
                             f"'{token.text}' is for whole T matrices" if token.text == "identity"
