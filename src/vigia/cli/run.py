@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TextIO
 
 from vigia.errors import VigiaError
 
@@ -15,8 +16,12 @@ HELP = "run a bench scenario under the supervisor; write its trace and figure"
 class DecisionPrinter:
     """A sink that prints each supervision step's decision as it is taken."""
 
-    def __init__(self, stream=sys.stdout) -> None:  # type: ignore[no-untyped-def]
-        self.stream = stream
+    def __init__(self, stream: TextIO | None = None) -> None:
+        self._stream = stream
+
+    @property
+    def stream(self) -> TextIO:
+        return self._stream or sys.stdout
 
     def begin(self, header: dict[str, object]) -> None:
         print("   t (s)  action  observed        -> next  why", file=self.stream)

@@ -1,0 +1,42 @@
+"""``vigia run``: the list, the JSON object, the trace, the figure, the bag, and bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from vigia.cli import main
+from vigia.supervisor import read_trace
+
+
+def test_list_names_the_scenarios(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "--list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("nominal", "blocked-corridor", "invisible-obstacle", "degraded-motor"):
+        assert f"\n{name} " in f"\n{out}"
+
+
+def test_json_run_writes_trace_figure_and_bag(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    bag = tmp_path / "run.bag"
+    code = main(["run", "nominal", "--json", "--seed", "1", "--out", str(tmp_path),
+                 "--bag", str(bag)])
+    assert code == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["reached_goal"] is True and set(result["actions"]) == {"FP"}
+    assert 40 < result["duration"] < 100
+    records = read_trace(result["trace"])
+    steps = [r for r in records if r["kind"] == "step"]
+    assert [r["action"] for r in steps] == result["actions"]
+    assert records[0]["kind"] == "run" and records[-1]["kind"] == "end"
+    assert Path(result["figure"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert any(bag.glob("*.mcap"))
+
+
+def test_unknown_scenario_is_a_clear_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "nomnal"]) == 2
+    assert "did you mean 'nominal'" in capsys.readouterr().err
+    assert main(["run"]) == 2
+    assert "vigia run --list" in capsys.readouterr().err
