@@ -12,7 +12,6 @@ from vigia.model.joint import (
     observation_components,
     observation_index,
     state_components,
-    state_components_order,
 )
 from vigia.model.robot import robot_model
 
@@ -21,7 +20,6 @@ def test_state_components_of_robot_states():
     model = robot_model()
     assert state_components(model, 0) == frozenset()
     assert state_components(model, model.state_index("RT_PP")) == {"RT", "PP"}
-    assert state_components_order(model) == ("NNP", "HP", "RT", "PP", "WD", "LST", "NNA")
 
 
 def test_observation_index_accepts_any_order_and_round_trips():

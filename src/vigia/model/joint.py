@@ -68,11 +68,6 @@ def observation_index(model: POMDP, fired: Iterable[str]) -> int:
     return index
 
 
-def state_components_order(model: POMDP) -> tuple[str, ...]:
-    """The state components (labels) of ``model`` in declaration order."""
-    return _names(model).components
-
-
 def component_marginals(model: POMDP, belief: np.ndarray) -> dict[str, float]:
     """``P(component true)`` under ``belief`` for each state component, in declaration order."""
     names = _names(model)
