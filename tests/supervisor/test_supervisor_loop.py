@@ -9,9 +9,11 @@ import json
 import pytest
 
 from vigia.belief import BeliefUpdater
+from vigia.decision import MostLikelyState
 from vigia.errors import ConfigError
 from vigia.model.joint import component_marginals
 from vigia.monitors import Monitor, MotionProgressMonitor, ProgressMonitor, load_monitors
+from vigia.solvers.mdp import value_iteration
 from vigia.supervisor import (
     ActionOutcome,
     AdapterError,
@@ -232,3 +234,34 @@ def test_configuration_errors(robot, corridor, tmp_path):
     with pytest.raises(ConfigError, match=r"s.toml: \[supervisor\].tick must be a number above"):
         SupervisorConfig.load(path)
     assert SupervisorConfig.load() == SupervisorConfig()
+
+
+def test_a_failing_decisor_ends_the_trace_with_the_error_and_raises(robot, corridor):
+    class Broken(MostLikelyState):
+        def decide(self, belief, true_state=None):  # type: ignore[no-untyped-def]
+            if belief[0] < 0.9:
+                raise RuntimeError("no policy for this belief")
+            return super().decide(belief, true_state)
+
+    stream = io.StringIO()
+    clock, adapter = corridor()
+    decisor = Broken(robot, value_iteration(robot))
+    with pytest.raises(RuntimeError, match="no policy"):
+        Supervisor(robot, adapter, clock=clock, decisor=decisor, sinks=[JsonlTrace(stream)]).run()
+    end = json.loads(stream.getvalue().splitlines()[-1])
+    assert end["reason"] == "error"
+    assert end["message"] == "the supervisor failed: RuntimeError: no policy for this belief"
+
+
+def test_ignored_counts_are_per_run(robot):
+    samples = [Telemetry(k / 10, 0, 0, 0, 0, 0, 0, 0) for k in range(10)] * 2
+    monitors = load_monitors()  # the same monitors for two runs
+
+    def run():  # type: ignore[no-untyped-def]
+        clock = SimulatedClock()
+        return Supervisor(robot, FakeAdapter(clock, samples), clock=clock,
+                          monitors=monitors).run()
+
+    first = run()
+    assert first.ignored["EPS"] == {"out_of_order": 9, "duplicate": 1}
+    assert run().ignored == first.ignored

@@ -47,6 +47,7 @@ class StopReason(enum.Enum):
     TIME_LIMIT = "time_limit"  # the run reached the duration it was given
     ADAPTER_ERROR = "adapter_error"  # the adapter raised; see RunResult.message
     INTERRUPTED = "interrupted"  # KeyboardInterrupt
+    ERROR = "error"  # the supervisor itself failed (a decisor or model bug); the error goes on
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,13 +146,14 @@ class Supervisor:
         steps: list[StepRecord] = []
         belief = np.asarray(model.start, dtype=np.float64).copy()
         active = list(self.monitors)
-        reason, message = StopReason.FINISHED, "the adapter has finished"
+        reason, message = StopReason.ERROR, ""
         t0 = self.clock.now()
         t_now = t0
         self.sink_errors, self._reported_sink_errors = [], 0
         try:
             self._adapter("reset", seed)
             for m in active:
+                m.ignored.clear()
                 m.reset()
             self.decisor.reset()
             decision = self.decisor.decide(belief)
@@ -175,6 +177,7 @@ class Supervisor:
                 steps.append(record)
                 self._emit("step", record)
                 if finished:
+                    reason, message = StopReason.FINISHED, "the adapter has finished"
                     break
                 if ended_by == "time_limit":
                     reason, message = StopReason.TIME_LIMIT, f"ran for {duration:g} s"
@@ -185,6 +188,9 @@ class Supervisor:
             reason, message = StopReason.ADAPTER_ERROR, str(failure)
         except KeyboardInterrupt:
             reason, message = StopReason.INTERRUPTED, "interrupted"
+            raise
+        except Exception as error:
+            message = f"the supervisor failed: {_describe(error)}"
             raise
         finally:
             if reason is not StopReason.ADAPTER_ERROR:
