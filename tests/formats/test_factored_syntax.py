@@ -7,7 +7,7 @@ import pytest
 
 from vigia.errors import ModelError, ParseError, VigiaError
 from vigia.formats import load_factored, load_model
-from vigia.formats.factored import is_factored, parse_factored, read_factored
+from vigia.formats.factored import dump_factored, is_factored, parse_factored, read_factored
 from vigia.model.factored import (
     Component,
     FactoredModel,
@@ -17,6 +17,7 @@ from vigia.model.factored import (
     RewardRule,
     TransitionRule,
 )
+from vigia.model.robot import robot_factored
 
 EVERY_FORM = """
 # every statement form once
@@ -206,3 +207,28 @@ def test_an_uncovered_observable_component_is_a_model_error():
     with pytest.raises(ModelError, match=r"m\.pomdp: X is observable under go but no observation"
                                          r" rule covers the next state 'nominal'"):
         model.compile()
+
+
+def _same_compiled(a: FactoredModel, b: FactoredModel) -> None:
+    x, y = a.compile(), b.compile()
+    assert (x.states, x.actions, x.observations, x.discount) == (
+        y.states, y.actions, y.observations, y.discount)
+    np.testing.assert_array_equal(x.start, y.start)
+    for k in range(x.num_actions):
+        np.testing.assert_array_equal(x.dense_T(k), y.dense_T(k))
+        np.testing.assert_array_equal(x.dense_O(k), y.dense_O(k))
+    assert x.rewards.same_as(y.rewards)
+
+
+def test_dump_reads_back_to_the_same_model():
+    for model in (robot_factored(), _by_hand(), parse_factored(EVERY_FORM)):
+        text = dump_factored(model)
+        _same_compiled(parse_factored(text), model)
+        assert dump_factored(parse_factored(text, model.source)) == text
+    robot = dump_factored(robot_factored())
+    assert "components: NNP HP RT PP WD LST NNA\n" in robot
+    assert "transition: NNP : FP : arise 0.015 clear 0.05\n" in robot
+    assert "transition: NNP : NP given NNA : persist\n" in robot
+    assert "transition: NNP : GU : to 0.99 0.01\n" in robot
+    assert "reward: * from !nominal to nominal : 20.0\n" in robot
+    assert "component: B : lo mid hi\n" in dump_factored(_by_hand())

@@ -2,7 +2,8 @@
 
 A factored file declares state and observation *components* instead of flat states and
 observations, and states laws per component (``transition:``, ``observation:``) and reward rules
-(``reward:``); :func:`parse_factored` reads it into a :class:`~vigia.model.factored.FactoredModel`.
+(``reward:``); :func:`parse_factored` reads it into a :class:`~vigia.model.factored.FactoredModel`
+and :func:`dump_factored` writes one (built in Python, say) back as text.
 ``docs/model-language.md`` is the reference; the grammar in short::
 
     discount: NUMBER                 values: reward | cost
@@ -23,7 +24,7 @@ them apart by content, and ``load_model`` sends plain files to the Cassandra rea
 from __future__ import annotations
 
 from collections.abc import Callable
-from itertools import pairwise
+from itertools import groupby, pairwise
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +78,65 @@ def read_factored(path: str | Path) -> FactoredModel:
 def parse_factored(text: str, source: str = "<string>") -> FactoredModel:
     """Parse a factored model; errors are :class:`ParseError` at ``FILE:LINE:COL``."""
     return _Parser(Cursor(tokenize(text), source, text)).parse()
+
+
+def dump_factored(model: FactoredModel) -> str:
+    """``model`` as factored text that :func:`parse_factored` reads back to the same model.
+
+    Rules keep their order (the last matching one wins); numbers are written in full precision.
+    Comments are not kept: a model built in Python gets a file to edit and comment.
+    """
+    out = [f"# {model.source}, written by vigia", f"discount: {model.discount!r}",
+           "values: reward", f"actions: {' '.join(model.actions)}"]
+    for kind, components in (("", model.components),
+                             ("observation-", model.observation_components)):
+        for binary, run in groupby(components, key=lambda c: c.is_binary):
+            if binary:
+                out.append(f"{kind}components: {' '.join(c.name for c in run)}")
+            else:
+                out.extend(f"{kind}component: {c.name} : {' '.join(c.values)}" for c in run)
+    out.extend(f"observable: {a} : {' '.join(names)}" for a, names in model.observable.items())
+    if isinstance(model.start, str):
+        out.append(f"start: {model.start}")
+    else:
+        out.append("start: " + " ".join(f"{name} {_numbers(p)}" for name, p in
+                                        model.start.items()))
+    for t in model.transitions:
+        head = _head(t.actions, "given", t.given)
+        out.append(f"transition: {t.component} : {head} : {_law(t.table)}")
+    for o in model.observations:
+        if isinstance(o.law, NoisyOr):
+            law = f"noisy-or leak {o.law.leak!r}" + "".join(
+                f" {cause} {p!r}" for cause, p in o.law.causes)
+        else:
+            law = _numbers(o.law)
+        out.append(f"observation: {o.component} : {_head(o.actions, 'given', o.given)} : {law}")
+    for r in model.rewards:
+        head = _head(r.actions, "from", r.start) + (
+            f" to {' '.join(map(str, r.end))}" if r.end else "")
+        out.append(f"reward: {head} : {r.value!r}")
+    return "\n".join(out) + "\n"
+
+
+def _head(actions: tuple[str, ...] | None, word: str, condition: tuple[Literal, ...]) -> str:
+    names = "*" if actions is None else " ".join(actions)
+    return names + (f" {word} {' '.join(map(str, condition))}" if condition else "")
+
+
+def _law(table: np.ndarray) -> str:
+    if table.ndim == 1:
+        return f"to {_numbers(table)}"
+    if np.array_equal(table, np.eye(len(table))):
+        return "persist"
+    if table.shape == (2, 2):
+        arise, clear = float(table[0, 1]), float(table[1, 0])
+        if np.array_equal(table, [[1 - arise, arise], [clear, 1 - clear]]):
+            return f"arise {arise!r} clear {clear!r}"
+    return _numbers(table)
+
+
+def _numbers(values: object) -> str:
+    return " ".join(repr(float(v)) for v in np.asarray(values, dtype=np.float64).ravel())
 
 
 class _Parser:
