@@ -68,6 +68,13 @@ def test_epm_measures_progress_towards_goal_without_plan(sample, times, fires_at
     assert fires_at(MotionProgressMonitor(), toward) is None
 
 
+def test_epm_starts_over_on_a_new_goal(sample, times, fires_at):
+    there = [sample(t, x=0.3 * t, v=0.3, v_cmd=0.3, path=None, goal=(6.0, 0.0)) for t in times(20)]
+    back = [sample(20 + t, x=6.0 - 0.3 * t, v=0.3, v_cmd=0.3, path=None, goal=(0.0, 0.0))
+            for t in times(20, start=0.1)]
+    assert fires_at(MotionProgressMonitor(), there + back) is None
+
+
 def test_ld_fires_when_a_circle_closes(sample, times, symptoms):
     # A circle of radius 1 m at 0.5 m/s: 2π m in 4π s; back within 0.5 m from ~11.6 s.
     circle = [sample(t, x=math.sin(0.5 * t), y=1 - math.cos(0.5 * t)) for t in times(13)]

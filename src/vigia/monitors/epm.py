@@ -25,7 +25,8 @@ class MotionProgressMonitor(Monitor):
     progress radius: less commanded travel than that is too little to judge) and ``min_speed``
     0.05 m/s (below it the robot is stopped: EPS's case). The distance to go is measured along
     the plan, or straight to the goal when there is no plan; with neither, EPM cannot judge and
-    its window restarts. A replanned, longer path counts as negative progress.
+    its window restarts, as it does on a new goal. A replanned, longer path to the same goal
+    counts as negative progress.
     """
 
     kind = "EPM"
@@ -50,9 +51,13 @@ class MotionProgressMonitor(Monitor):
     def _reset(self) -> None:
         #: (t, distance to go, commanded forward speed, measured speed) per sample.
         self._trail: deque[tuple[float, float, float, float]] = deque()
+        self._goal: tuple[float, float] | None = None
 
     def _check(self, s: Telemetry) -> Symptom | None:
         to_go = distance_to_go(s)
+        if s.goal != self._goal:  # a new task: progress towards the old goal says nothing
+            self._goal = s.goal
+            self._trail.clear()
         if to_go is None:
             self._trail.clear()
             return None
