@@ -22,6 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 from itertools import repeat
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -557,11 +558,11 @@ class _Body:
         for kind, table, ids_at in (("T", self.T, _T_FIELDS), ("O", self.O, _O_FIELDS),
                                     ("R", self.rules, _R_FIELDS)):
             picked = np.flatnonzero(kinds == kind)
-            sel = [rows[i] for i in picked]
-            ids = [_resolve([m[k] for m in sel], lookup[name]) for k, name in ids_at]
+            sel = list(map(rows.__getitem__, picked.tolist()))
+            ids = [_resolve(list(map(itemgetter(k), sel)), lookup[name]) for k, name in ids_at]
             ok = np.logical_and.reduce([x != _MISSING for x in ids])
             fast[picked[~ok]] = False
-            value = np.array(list(map(float, [m[ids_at[-1][0] + 1] for m in sel])))
+            value = np.array(list(map(float, map(itemgetter(ids_at[-1][0] + 1), sel))))
             table.block(*(x[ok] for x in ids), value[ok], picked[ok] + first_line, 0)
         generic = [i for i in np.flatnonzero(~fast).tolist() if lines[i].strip()]
         fast_at = np.flatnonzero(fast)
