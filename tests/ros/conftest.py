@@ -13,8 +13,10 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 
 from vigia.ros import messages as m
+from vigia.ros.bag import compose, inverse
 from vigia.supervisor import Telemetry
 
+POSE_COV = "geometry_msgs/msg/PoseWithCovarianceStamped"
 #: A message type no ROS distribution has.
 BLOB = "acme_msgs/msg/Blob"
 
@@ -41,9 +43,12 @@ def write(path: Path, samples: Sequence[Telemetry], *, storage: str = "mcap",
           odom: str = "/odom", odom_type: str = m.ODOMETRY, cmd_vel: str | None = "/cmd_vel",
           plan: str | None = "/plan", goal: str | None = "/goal_pose",
           stamp_offset: Callable[[float], float] = lambda t: 0.0, blob: bool = False,
-          stamped_cmd: bool = False) -> Path:
+          stamped_cmd: bool = False, map_to_odom: tuple[float, float, float] | None = None,
+          amcl: bool = True) -> Path:
     """A bag of ``samples`` on Nav2's topics (``None`` leaves a topic out). Header stamps are
-    ``t + stamp_offset(t)``, log times ``t``."""
+    ``t + stamp_offset(t)``, log times ``t``. With ``map_to_odom`` the odometry is in frame
+    ``odom``, that transform away from the samples' map poses, and (if ``amcl``) AMCL publishes
+    the map pose on ``/amcl_pose`` at every tenth sample from the fourth."""
     store = typestore()
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     with Writer(path, version=9, storage_plugin=plugin) as writer:
@@ -54,6 +59,7 @@ def write(path: Path, samples: Sequence[Telemetry], *, storage: str = "mcap",
         c_odom, c_cmd = conn(odom, odom_type), conn(cmd_vel, cmd_type)
         c_plan, c_goal = conn(plan, m.PATH), conn(goal, m.POSE_STAMPED)
         c_blob = conn("/acme/blob", BLOB) if blob else None
+        c_amcl = conn("/amcl_pose", POSE_COV) if map_to_odom and amcl else None
         for k, s in enumerate(samples):
             ns = m.nanoseconds(s.t)
             if k == 0 and c_plan is not None and s.path is not None:
@@ -68,10 +74,22 @@ def write(path: Path, samples: Sequence[Telemetry], *, storage: str = "mcap",
             if c_blob is not None:
                 blob_msg = store.types[BLOB](data=np.zeros(3, dtype=np.uint8), note="x")
                 writer.write(c_blob, ns, store.serialize_cdr(blob_msg, BLOB))
-            stamped = Telemetry(s.t + stamp_offset(s.t), s.x, s.y, s.theta, s.v, s.w, s.v_cmd,
-                                s.w_cmd)
+            x, y, theta = s.x, s.y, s.theta
+            if map_to_odom is not None:
+                x, y, theta = compose(inverse(map_to_odom), (s.x, s.y, s.theta))
+            stamped = Telemetry(s.t + stamp_offset(s.t), x, y, theta, s.v, s.w, s.v_cmd, s.w_cmd)
+            if c_amcl is not None and k % 10 == 3:
+                estimate = store.types[POSE_COV](
+                    header=m.header(s.t, "map"), pose=store.types[
+                        "geometry_msgs/msg/PoseWithCovariance"](
+                        pose=m.goal(s.t, (s.x, s.y)).pose, covariance=np.zeros(36)))
+                estimate.pose.pose.orientation.z = math.sin(s.theta / 2)
+                estimate.pose.pose.orientation.w = math.cos(s.theta / 2)
+                writer.write(c_amcl, ns, store.serialize_cdr(estimate, POSE_COV))
+            frame = "map" if map_to_odom is None else "odom"
             if odom_type == m.ODOMETRY:
-                writer.write(c_odom, ns, store.serialize_cdr(m.odometry(stamped), m.ODOMETRY))
+                writer.write(c_odom, ns, store.serialize_cdr(m.odometry(stamped, frame),
+                                                             m.ODOMETRY))
             else:
                 blob_msg = store.types[odom_type](data=np.zeros(1, dtype=np.uint8), note="")
                 writer.write(c_odom, ns, store.serialize_cdr(blob_msg, odom_type))

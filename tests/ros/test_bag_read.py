@@ -36,6 +36,26 @@ def test_stamped_commands_are_read_too(tmp_path, write_bag, corridor_telemetry):
     assert [s.v_cmd for s in bag.samples] == [0.3] * 21
 
 
+def test_a_map_frame_estimate_carries_the_odometry_into_the_map(tmp_path, write_bag,
+                                                                corridor_telemetry):
+    samples = corridor_telemetry(5.0)
+    bag = read_bag(write_bag(tmp_path / "run", samples, map_to_odom=(2.0, -1.0, 0.7)))
+    assert bag.warnings == ("4 odometry sample(s) before the first pose estimate on /amcl_pose "
+                            "keep the odometry frame",)
+    for got, want in zip(bag.samples[4:], samples[4:], strict=True):
+        assert (got.x, got.y, got.theta) == pytest.approx((want.x, want.y, want.theta), abs=1e-9)
+    assert bag.samples[0].x != pytest.approx(samples[0].x)
+
+
+def test_odometry_and_plan_in_different_frames_without_estimate_is_said(tmp_path, write_bag,
+                                                                       corridor_telemetry):
+    folder = write_bag(tmp_path / "run", corridor_telemetry(2.0), map_to_odom=(2.0, -1.0, 0.7),
+                       amcl=False)
+    assert read_bag(folder).warnings == (
+        "the odometry is in frame 'odom' and the plan in 'map', and there is no pose estimate "
+        "(/amcl_pose): progress along the plan is measured across frames; pass --pose TOPIC",)
+
+
 def test_the_bag_file_itself_can_be_named(tmp_path, write_bag, corridor_telemetry):
     folder = write_bag(tmp_path / "run", corridor_telemetry(2.0))
     assert len(read_bag(folder / "run.mcap").samples) == 21

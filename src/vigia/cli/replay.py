@@ -21,6 +21,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cmd-vel", default="/cmd_vel", help="command topic (default /cmd_vel)")
     parser.add_argument("--plan", default="/plan", help="plan topic (default /plan)")
     parser.add_argument("--goal", default="/goal_pose", help="goal topic (default /goal_pose)")
+    parser.add_argument("--pose", default="/amcl_pose",
+                        help="map-frame pose estimate topic, used where present (default "
+                             "/amcl_pose)")
     parser.add_argument("--time", choices=("header", "log"), default="header",
                         help="time samples by their header stamps (default) or the bag's log "
                              "times")
@@ -39,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
     from vigia.ros import Topics, read_bag, recorded_setup, replay
     from vigia.supervisor import JsonlTrace, SupervisorConfig
 
-    recording = read_bag(args.bag, topics=Topics(args.odom, args.cmd_vel, args.plan, args.goal),
+    recording = read_bag(args.bag, topics=Topics(args.odom, args.cmd_vel, args.plan, args.goal,
+                                                    args.pose),
                          time=args.time)
     if args.config is None:
         config, monitors = recorded_setup(recording)

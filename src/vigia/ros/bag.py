@@ -2,11 +2,17 @@
 
 Each odometry message makes one :class:`~vigia.supervisor.Telemetry` sample: its pose and twist,
 the last command, plan and goal received before it (a message at the same timestamp as the
-odometry counts as before it). What cannot be read is an error that says what to do; what can be
-read only in part is a stated degradation, listed in :attr:`Recording.warnings`:
+odometry counts as before it). Where the bag has a map-frame pose estimate (AMCL's
+``/amcl_pose``), the odometry pose is carried into the map frame by the correction that the
+latest estimate makes to the odometry received just before it, as a map-to-odom transform does.
+
+What cannot be read is an error that says what to do; what can be read only in part is a stated
+degradation, listed in :attr:`Recording.warnings`:
 
 - no command topic: ``v_cmd, w_cmd`` are ``nan``, so EPM ignores (and counts) every sample;
 - no plan or goal topic: ``path`` / ``goal`` stay ``None`` (EPS then judges by the command);
+- no pose estimate while the odometry and the plan name different frames: said, since progress
+  along the plan is then measured across frames; samples before the first estimate: counted;
 - a topic of a type vigia does not read: listed in :attr:`Recording.skipped`;
 - fewer messages than the bag's metadata lists (a cut file that still opens): listed;
 - stamps that jump forward by more than ``max_gap``: listed, and the monitors restart there;
@@ -18,6 +24,7 @@ read only in part is a stated degradation, listed in :attr:`Recording.warnings`:
 from __future__ import annotations
 
 import json
+import math
 import sqlite3
 import struct
 from collections import Counter
@@ -51,10 +58,12 @@ class Topics:
     cmd_vel: str = "/cmd_vel"
     plan: str = "/plan"
     goal: str = "/goal_pose"
+    pose: str = "/amcl_pose"
 
     def expected_types(self) -> dict[str, tuple[str, ...]]:
         return {self.odom: (m.ODOMETRY,), self.cmd_vel: (m.TWIST, m.TWIST_STAMPED),
                 self.plan: (m.PATH,), self.goal: (m.POSE_STAMPED,),
+                self.pose: (m.POSE_COVARIANCE_STAMPED, m.POSE_STAMPED),
                 VIGIA_RUN: (m.STRING,), VIGIA_STEP: (m.STRING,), VIGIA_END: (m.STRING,)}
 
 
@@ -130,7 +139,9 @@ def _read(reader: Reader, path: Path, topics: Topics, time: TimeSource, max_back
             unit="msg", disable=None, leave=False)):
         counts[c.topic] += 1
         msg = m.TYPESTORE.deserialize_cdr(raw, c.msgtype)
-        events.append((log_ns, c.topic == topics.odom, order, c.topic, msg))
+        # at one timestamp: commands, plans and goals, then the odometry, then the estimate
+        rank = {topics.odom: 1, topics.pose: 2}.get(c.topic, 0)
+        events.append((log_ns, rank, order, c.topic, msg))
     if not counts[topics.odom]:
         raise BagError(f"{path}: topic {topics.odom} holds no messages")
     short = {c.topic: c.msgcount - counts[c.topic] for c in wanted if counts[c.topic] < c.msgcount}
@@ -146,6 +157,20 @@ def _read(reader: Reader, path: Path, topics: Topics, time: TimeSource, max_back
                      (vigia[VIGIA_END] or [None])[0])
 
 
+Pose = tuple[float, float, float]
+
+
+def compose(a: Pose, b: Pose) -> Pose:
+    """The planar pose ``b`` (given in ``a``'s frame) in ``a``'s parent frame."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
+
+
+def inverse(a: Pose) -> Pose:
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (-c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2])
+
+
 _MISSING = {
     "command": "the commanded speed is unknown (nan), so EPM cannot judge and counts every "
                "sample as nan",
@@ -154,22 +179,33 @@ _MISSING = {
 }
 
 
-def _telemetry(events: list[tuple[int, bool, int, str, Any]], topics: Topics, time: TimeSource,
+def _telemetry(events: list[tuple[int, int, int, str, Any]], topics: Topics, time: TimeSource,
                path: Path, max_backwards: float, max_gap: float, warnings: list[str]
                ) -> list[Telemetry]:
     cmd: tuple[float, float] = (float("nan"), float("nan"))
     plan, goal = None, None
     samples: list[Telemetry] = []
     latest, jumps = None, []
-    for log_ns, is_odom, _, topic, msg in events:
-        if topic == topics.cmd_vel:
+    frames: dict[str, str] = {}
+    odom_pose: Pose | None = None
+    correction: Pose | None = None  # map <- odom, from the latest estimate
+    before_estimate = 0
+    has_estimate = any(e[3] == topics.pose for e in events)
+    for log_ns, _, _, topic, msg in events:
+        if topic == topics.pose:
+            if odom_pose is not None:
+                pose = msg.pose.pose if hasattr(msg.pose, "pose") else msg.pose
+                estimate = (pose.position.x, pose.position.y, m.yaw(pose.orientation))
+                correction = compose(estimate, inverse(odom_pose))
+        elif topic == topics.cmd_vel:
             twist = msg.twist if hasattr(msg, "twist") else msg
             cmd = (twist.linear.x, twist.angular.z)
         elif topic == topics.plan:
             plan = m.path_points(msg)
+            frames.setdefault("plan", msg.header.frame_id)
         elif topic == topics.goal:
             goal = (msg.pose.position.x, msg.pose.position.y)
-        elif is_odom:
+        elif topic == topics.odom:
             t = m.seconds(msg.header.stamp) if time == "header" else log_ns * 1e-9
             if latest is not None and t < latest - max_backwards:
                 raise BagError(
@@ -179,9 +215,21 @@ def _telemetry(events: list[tuple[int, bool, int, str, Any]], topics: Topics, ti
             if latest is not None and t - latest > max_gap:
                 jumps.append(f"{latest:.3f} s -> {t:.3f} s")
             latest = t if latest is None else max(latest, t)
+            frames.setdefault("odometry", msg.header.frame_id)
             pose, twist = msg.pose.pose, msg.twist.twist
-            samples.append(Telemetry(t, pose.position.x, pose.position.y, m.yaw(pose.orientation),
-                                     twist.linear.x, twist.angular.z, cmd[0], cmd[1], plan, goal))
+            odom_pose = (pose.position.x, pose.position.y, m.yaw(pose.orientation))
+            x, y, theta = odom_pose if correction is None else compose(correction, odom_pose)
+            before_estimate += has_estimate and correction is None
+            samples.append(Telemetry(t, x, y, theta, twist.linear.x, twist.angular.z, cmd[0],
+                                     cmd[1], plan, goal))
+    if before_estimate:
+        warnings.append(f"{before_estimate} odometry sample(s) before the first pose estimate on "
+                        f"{topics.pose} keep the odometry frame")
+    if not has_estimate and frames.get("odometry", "") != frames.get("plan", frames.get(
+            "odometry", "")):
+        warnings.append(f"the odometry is in frame {frames['odometry']!r} and the plan in "
+                        f"{frames['plan']!r}, and there is no pose estimate ({topics.pose}): "
+                        "progress along the plan is measured across frames; pass --pose TOPIC")
     if jumps:
         warnings.append(f"{len(jumps)} forward jump(s) of the clock longer than {max_gap:g} s "
                         f"({'; '.join(jumps[:3])}{', ...' if len(jumps) > 3 else ''}): the "
