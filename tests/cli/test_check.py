@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 
-from vigia.cli import main
+from vigia.cli import check, main
+from vigia.formats.cassandra import read_pomdp
+from vigia.model import POMDP
 
 TIGER = """discount: 0.95
 values: reward
@@ -63,3 +65,16 @@ def test_check_corpus_file(corpus_dir, capsys):
 def test_check_missing_file(tmp_path, capsys):
     assert main(["check", str(tmp_path / "missing.pomdp")]) == 2
     assert "missing.pomdp" in capsys.readouterr().err
+
+
+def test_check_reports_an_inconsistent_model(tmp_path, capsys, monkeypatch):
+    good = tmp_path / "tiger.pomdp"
+    good.write_text(TIGER)
+    model = read_pomdp(good)
+    unsound = POMDP(model.states, model.actions, model.observations, 1.5, model.start, model.T,
+                    model.O, model.rewards, model.source)
+    monkeypatch.setattr(check, "load_model", lambda name: unsound)  # e.g. a factored file
+    assert main(["check", "--json", str(good)]) == 2
+    out, err = capsys.readouterr()
+    assert json.loads(out)["problems"] == ["discount 1.5 is outside [0, 1]"]
+    assert "inconsistent model:\n  discount 1.5 is outside [0, 1]" in err

@@ -217,6 +217,8 @@ def test_memory_budget_refuses_before_allocating():
         (HEAD + REST + "Q: a : s1 : s1 1\n", "8:1:", ("found 'Q'", "expected T:, O: or R:")),
         (HEAD + "T a : s1 : s1 1\n", "6:3:", ("expected ':' after 'T'",)),
         (HEAD + "T: a : T : s1 1\n", "6:8:", ("'T' is a reserved word",)),
+        (HEAD + "T: a : 0.5 : s1 1\n", "6:8:", ("found '0.5', expected a state (a name,",)),
+        (HEAD + "R: a s1 : * : * 1\n", "6:6:", ("found 's1', expected ':'",)),
         (HEAD + "states: 3\n", "6:1:", ("one 'states' line", "already given at line 3")),
         ("states: 2\nactions: 1\nobservations: 1\nT: * identity\n", "4:1:",
          ("a 'discount:' line",)),
@@ -303,5 +305,9 @@ def test_dump_refuses_names_the_format_cannot_hold(tmp_path):
                   m.rewards, "bad")
     with pytest.raises(ModelError, match=r"the state name 's 1' cannot be written"):
         dump_pomdp(bad)
+    unsound = type(m)(m.states, m.actions, m.observations, 1.5, m.start, m.T, m.O, m.rewards,
+                      "unsound")
+    with pytest.raises(ModelError, match=r"unsound: inconsistent model:\n  discount 1.5"):
+        dump_pomdp(unsound)
     with pytest.raises(VigiaError, match="cannot write it"):
         write_pomdp(m, tmp_path / "no" / "such" / "dir.pomdp")

@@ -434,7 +434,9 @@ class _Table:
         cell = (a * R + r) * C + c
         by_cell = np.lexsort((order, cell))
         cell = cell[by_cell]
-        last = by_cell[np.append(cell[1:] != cell[:-1], True)]
+        final = np.ones(cell.size, dtype=bool)  # the last entry of each cell
+        final[:-1] = cell[1:] != cell[:-1]
+        last = by_cell[final]
         last = last[v[last] != 0]
         a, r, c, v, line = a[last], r[last], c[last], v[last], line[last]
         bounds = np.searchsorted(a, np.arange(A + 1))
