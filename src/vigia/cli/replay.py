@@ -7,6 +7,12 @@ import dataclasses
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+from tqdm import tqdm
+
+if TYPE_CHECKING:
+    from vigia.supervisor import StepRecord
 
 HELP = "supervise a rosbag2 recording offline: where the monitors fire, what vigia would do"
 
@@ -34,6 +40,25 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", help="model file (default: the embedded robot model)")
 
 
+class Progress:
+    """A sink that shows the replay's progress through the recording on stderr (on a terminal)."""
+
+    def __init__(self, seconds: float) -> None:
+        self.bar = tqdm(total=round(seconds, 1), unit="s", desc="replaying", disable=None,
+                        leave=False)
+        self.t0 = 0.0
+
+    def begin(self, header: dict[str, object]) -> None:
+        self.t0 = float(header["t_start"])  # type: ignore[arg-type]
+
+    def step(self, record: StepRecord) -> None:
+        self.bar.n = round(record.t_end - self.t0, 1)
+        self.bar.refresh()
+
+    def end(self, summary: dict[str, object]) -> None:
+        self.bar.close()
+
+
 def run(args: argparse.Namespace) -> int:
     from vigia.cli.run import DecisionPrinter
     from vigia.formats import load_model
@@ -54,7 +79,9 @@ def run(args: argparse.Namespace) -> int:
         config = dataclasses.replace(config, decisor=args.decisor)
     name = args.bag.name.removesuffix(".mcap").removesuffix(".db3")
     stem = args.out / f"replay-{name}"
-    sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
+    times = [s.t for s in recording.samples]
+    sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl")),
+                           Progress(max(times) - min(times))]
     if not args.json:
         for warning in recording.warnings:
             print(f"warning: {warning}")

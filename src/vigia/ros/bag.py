@@ -98,7 +98,7 @@ def read_bag(path: str | Path, *, topics: Topics = NAV2_TOPICS, time: TimeSource
         with Reader(path) as reader:
             return _read(reader, path, topics, time, max_backwards, max_gap)
     except (ReaderError, sqlite3.Error, struct.error, EOFError, OSError, ValueError,
-            AssertionError, KeyError) as error:
+            AssertionError, KeyError, IndexError) as error:
         raise BagError(f"{path}: cannot read the bag: {type(error).__name__}: {error} (is it "
                        "truncated or still being written? `ros2 bag reindex` can rebuild the "
                        "metadata of a bag that was cut short)") from None
