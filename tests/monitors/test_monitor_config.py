@@ -6,13 +6,16 @@ import pytest
 
 from vigia.errors import ConfigError
 from vigia.monitors import (
+    MONITOR_KINDS,
     LoopMonitor,
+    Monitor,
     MotionProgressMonitor,
     ProgressMonitor,
     SpinMonitor,
     Watchdog,
     load_monitors,
 )
+from vigia.monitors.base import in_range
 
 
 def test_default_config_runs_the_five_monitors_with_documented_defaults():
@@ -61,3 +64,34 @@ def test_bad_configs_name_file_key_and_fix(tmp_path, text, message):
 def test_a_missing_config_file_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match=r"nothere.toml: cannot read the config"):
         load_monitors(tmp_path / "nothere.toml")
+
+
+class Battery(Monitor):
+    """A monitor of another kind, as a user would add one."""
+
+    kind = "battery"
+    default_component = "EPS"
+
+    def __init__(self, *, low: float = 0.2, **common: object) -> None:
+        self.low = in_range("low", low, 0.0, 1.0)
+        super().__init__(**common)  # type: ignore[arg-type]
+
+    def _reset(self) -> None:
+        pass
+
+    def _check(self, sample):  # type: ignore[no-untyped-def]
+        return None
+
+
+def test_a_new_kind_is_chosen_by_name_once_registered(tmp_path, monkeypatch):
+    path = tmp_path / "m.toml"
+    path.write_text("[monitors.battery]\nlow = 0.3\ncomponent = \"SD\"\n")
+    with pytest.raises(ConfigError, match="unknown monitor kind 'battery'"):
+        load_monitors(path)
+    monkeypatch.setitem(MONITOR_KINDS, "battery", Battery)
+    (battery,) = load_monitors(path)
+    assert battery.settings() == {"low": 0.3, "component": "SD", "max_gap": 1.0}
+    path.write_text("[monitors.battery]\nlwo = 0.3\n")
+    with pytest.raises(ConfigError, match=r"unknown parameter 'lwo' \(did you mean 'low'\?\) of "
+                                          r"battery; known: low, component, max_gap"):
+        load_monitors(path)
