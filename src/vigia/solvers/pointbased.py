@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
+from threadpoolctl import threadpool_limits
 
 from vigia.decision.alpha import AlphaVectors
 from vigia.errors import ConfigError, ModelError, UnknownNameError
@@ -73,7 +74,7 @@ Progress = Callable[[Bounds], None]
 
 
 class Dynamics:
-    """The model's arrays in the forms the bounds need: ``R (A,S)``, ``T[a]``, ``O (A,S,Z)``."""
+    """The model's arrays in the forms the bounds need: ``R (A,S)``, ``T[a]``, ``O (A,Z,S)``."""
 
     def __init__(self, model: POMDP) -> None:
         if not 0.0 <= model.discount < 1.0:
@@ -84,7 +85,9 @@ class Dynamics:
         self.model = model
         self.discount = model.discount
         self.R = np.ascontiguousarray(model.R)
-        self.O = np.stack([model.dense_O(a) for a in range(model.num_actions)])
+        #: ``O[a, z, s'] = O(z | a, s')``: observation-major, as successors are laid out.
+        self.O = np.ascontiguousarray(
+            np.stack([model.dense_O(a).T for a in range(model.num_actions)]))
         S = model.num_states
         nnz = sum(m.nnz if sp.issparse(m) else np.count_nonzero(m) for m in model.T)
         self.sparse = nnz < SPARSE_DENSITY * S * S * model.num_actions
@@ -101,67 +104,116 @@ class Dynamics:
 
     @property
     def num_observations(self) -> int:
-        return self.O.shape[2]
+        return self.O.shape[1]
 
-    def joint(self, belief: np.ndarray) -> np.ndarray:
-        """``J[a, z, s'] = P(s', z | belief, a)``, shape ``(A, Z, S)``: unnormalized successors."""
+    def successors(self, belief: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The states reachable from ``belief`` in one step ``(K,)``, and the successors there:
+        ``J[a, z, k] = P(s'_k, z | belief, a)``, shape ``(A, Z, K)``, unnormalized."""
         if self.sparse:
             predicted = np.stack([t @ belief for t in self.T_transposed])
         else:
             support = np.flatnonzero(belief)
             predicted = np.einsum("s,ast->at", belief[support], self.T_dense[:, support, :])
-        return np.ascontiguousarray((predicted[:, :, None] * self.O).transpose(0, 2, 1))
+        reach = np.flatnonzero(predicted.any(axis=0))
+        return reach, predicted[:, None, reach] * self.O[:, :, reach]
 
-    def backup_vector(self, a: int, chosen: np.ndarray) -> np.ndarray:
-        """``R_a + gamma T_a sum_z O_a[:, z] * chosen[z]``: do ``a``, then follow ``chosen[z]``."""
-        future = np.einsum("sz,zs->s", self.O[a], chosen)
+    def backup_vector(self, a: int, future: np.ndarray) -> np.ndarray:
+        """``R_a + gamma T_a future``: the vector of doing ``a``, then the plans in ``future``."""
         return self.R[a] + self.discount * (self.T[a] @ future)
 
 
+def _grown(array: np.ndarray, size: int) -> np.ndarray:
+    """``array`` with room for at least ``size`` rows (doubling), its content kept."""
+    if size <= len(array):
+        return array
+    bigger = np.zeros((max(size, 2 * len(array)), *array.shape[1:]), dtype=array.dtype)
+    bigger[:len(array)] = array
+    return bigger
+
+
 class LowerBound:
-    """Alpha vectors, grown by backups; a vector dominated everywhere by a new one is dropped."""
+    """Alpha vectors, grown by backups. Indices stay fixed until :meth:`compact`, which drops
+    the vectors that a later one dominates everywhere (and those a prune let go)."""
 
     def __init__(self, actions: np.ndarray, vectors: np.ndarray) -> None:
-        self.actions = np.array(actions, dtype=np.int64)
-        self.vectors = np.array(vectors, dtype=np.float64)
+        self.size = len(actions)
+        self._actions = _grown(np.array(actions, dtype=np.int64), 64)
+        self._vectors = _grown(np.array(vectors, dtype=np.float64), 64)
+        self._dropped = np.zeros(len(self._actions), dtype=bool)
 
     def __len__(self) -> int:
-        return len(self.actions)
+        return self.size
 
-    def values(self, beliefs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Best value ``(K,)`` and winning vector ``(K,)`` for (unnormalized) beliefs ``(K, S)``."""
-        support = np.flatnonzero(beliefs.any(axis=0))
-        scores = self.vectors[:, support] @ beliefs[:, support].T
-        best = np.argmax(scores, axis=0)
-        return scores[best, np.arange(scores.shape[1])], best
+    @property
+    def actions(self) -> np.ndarray:
+        return self._actions[:self.size]
+
+    @property
+    def vectors(self) -> np.ndarray:
+        return self._vectors[:self.size]
+
+    def values(self, beliefs: np.ndarray, support: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Best value ``(K,)`` and winning vector ``(K,)`` for (unnormalized) beliefs ``(K, S)``,
+        or ``(K, len(support))`` with only the columns of the states in ``support``."""
+        if support is None:
+            support = np.flatnonzero(beliefs.any(axis=0))
+            beliefs = beliefs[:, support]
+        scores = beliefs @ self.vectors[:, support].T
+        best = np.argmax(scores, axis=1)
+        return scores[np.arange(len(best)), best], best
 
     def add(self, action: int, vector: np.ndarray) -> None:
-        keep = ~np.all(self.vectors <= vector, axis=1)
-        self.actions = np.append(self.actions[keep], action)
-        self.vectors = np.vstack([self.vectors[keep], vector])
+        self._dropped[:self.size] |= np.all(self.vectors <= vector, axis=1)
+        self._actions = _grown(self._actions, self.size + 1)
+        self._vectors = _grown(self._vectors, self.size + 1)
+        self._dropped = _grown(self._dropped, self.size + 1)
+        self._actions[self.size], self._vectors[self.size] = action, vector
+        self._dropped[self.size] = False
+        self.size += 1
+
+    def prune(self, beliefs: sp.csr_array) -> None:
+        """Let go of the vectors that are best at none of ``beliefs`` (rows)."""
+        best = np.zeros(self.size, dtype=bool)
+        for lo in range(0, beliefs.shape[0], 256):
+            best[np.argmax(beliefs[lo:lo + 256] @ self.vectors.T, axis=1)] = True
+        self._dropped[:self.size] |= ~best
+
+    def compact(self) -> None:
+        keep = np.flatnonzero(~self._dropped[:self.size])
+        self.__init__(self.actions[keep], self.vectors[keep])  # type: ignore[misc]
 
     def alpha(self) -> AlphaVectors:
         return AlphaVectors(self.actions.copy(), self.vectors.copy())
 
 
 @njit(cache=True)
-def _sawtooth_drop(queries, index, value_inv, ptr, coef, skip):  # pragma: no cover - compiled
-    """For each query ``q``: ``min(0, min_i coef_i * min_{s in supp b_i} q[s] / b_i[s])``."""
+def _sawtooth_drop(queries, index, value_inv, ptr, coef, order, dead):  # pragma: no cover
+    """For each query ``q``: ``min(0, min_i coef_i * min_{s in supp b_i} q[s] / b_i[s])``.
+
+    Points come in ``order`` of ascending ``coef`` (the deepest first), so the scan stops at
+    the first point that cannot beat the best found; a point's entries come largest ``b_i[s]``
+    first, so its scan soon finds a ratio small enough to stop at. ``dead`` points are skipped.
+    """
     out = np.zeros(queries.shape[0])
     for k in range(queries.shape[0]):
+        q = queries[k]
         best = 0.0
-        for m in range(coef.shape[0]):
+        for m in order:
             c = coef[m]
-            if c >= best or m == skip:
+            if c >= best:
+                break
+            if dead[m]:
                 continue
+            enough = best / c  # a ratio at or below this cannot beat ``best``
             ratio = np.inf
             for j in range(ptr[m], ptr[m + 1]):
-                x = queries[k, index[j]] * value_inv[j]
+                x = q[index[j]] * value_inv[j]
                 if x < ratio:
                     ratio = x
-                    if c * ratio >= best:
+                    if ratio <= enough:
                         break
-            if c * ratio < best:
+            if ratio > enough:
                 best = c * ratio
         out[k] = best
     return out
@@ -171,46 +223,70 @@ class UpperBound:
     """The sawtooth upper bound: corner values ``(S,)`` and belief points with their values.
 
     ``U(b) = corner . b + min(0, min_i (v_i - corner . b_i) min_{s: b_i(s) > 0} b(s) / b_i(s))``;
-    it is positively homogeneous, so unnormalized beliefs give ``P(z) U(b_z)`` directly.
+    it is positively homogeneous, so unnormalized beliefs give ``P(z) U(b_z)`` directly. Points
+    are kept as CSR rows of ``1 / b_i(s)``, in buffers that grow by doubling.
     """
 
     def __init__(self, corner: np.ndarray) -> None:
         self.corner = np.asarray(corner, dtype=np.float64)
-        self.index = np.zeros(0, dtype=np.int64)
-        self.value_inv = np.zeros(0)
-        self.ptr = np.zeros(1, dtype=np.int64)
-        self.coef = np.zeros(0)
+        self.size = 0
+        self.nnz = 0
+        self._index = np.zeros(1024, dtype=np.int64)
+        self._value_inv = np.zeros(1024)
+        self._ptr = np.zeros(65, dtype=np.int64)
+        self._coef = np.zeros(64)
+        self.order = np.zeros(0, dtype=np.int64)
 
     def __len__(self) -> int:
-        return len(self.coef)
+        return self.size
 
-    def values(self, beliefs: np.ndarray, skip: int = -1) -> np.ndarray:
-        drop = _sawtooth_drop(beliefs, self.index, self.value_inv, self.ptr, self.coef, skip)
+    def values(self, beliefs: np.ndarray, dead: np.ndarray | None = None) -> np.ndarray:
+        """``U`` at each row of ``beliefs (K, S)``, leaving out the ``dead`` points."""
+        if dead is None:
+            dead = np.zeros(self.size, dtype=np.bool_)
+        drop = _sawtooth_drop(beliefs, self._index, self._value_inv, self._ptr,
+                              self._coef[:self.size], self.order, dead)
         return beliefs @ self.corner + drop
 
     def add(self, belief: np.ndarray, value: float) -> None:
         support = np.flatnonzero(belief)
-        self.index = np.concatenate([self.index, support])
-        self.value_inv = np.concatenate([self.value_inv, 1.0 / belief[support]])
-        self.ptr = np.append(self.ptr, self.ptr[-1] + len(support))
-        self.coef = np.append(self.coef, value - belief @ self.corner)
+        support = support[np.argsort(-belief[support], kind="stable")]
+        end = self.nnz + len(support)
+        self._index, self._value_inv = _grown(self._index, end), _grown(self._value_inv, end)
+        self._ptr, self._coef = _grown(self._ptr, self.size + 2), _grown(self._coef, self.size + 1)
+        self._index[self.nnz:end] = support
+        self._value_inv[self.nnz:end] = 1.0 / belief[support]
+        coef = value - belief @ self.corner
+        self._coef[self.size] = coef
+        self.order = np.insert(self.order, np.searchsorted(self._coef[self.order], coef),
+                               self.size)
+        self.size += 1
+        self.nnz = end
+        self._ptr[self.size] = end
+
+    def beliefs(self) -> sp.csr_array:
+        """The points' beliefs, one per row."""
+        return sp.csr_array((1.0 / self._value_inv[:self.nnz], self._index[:self.nnz],
+                             self._ptr[:self.size + 1]), shape=(self.size, len(self.corner)))
 
     def prune(self) -> None:
         """Drop the points that the other points already bound as tightly at their own belief."""
-        keep = np.ones(len(self), dtype=bool)
-        for m in range(len(self)):
-            lo, hi = self.ptr[m], self.ptr[m + 1]
-            belief = np.zeros((1, len(self.corner)))
-            belief[0, self.index[lo:hi]] = 1.0 / self.value_inv[lo:hi]
-            own = belief[0] @ self.corner + self.coef[m]
-            if self.values(belief, skip=m)[0] <= own:
-                keep[m] = False
-                self.coef[m] = 0.0  # an inert point until it is removed below
-        sizes = np.diff(self.ptr)[keep]
-        entries = np.repeat(keep, np.diff(self.ptr))
-        self.index, self.value_inv = self.index[entries], self.value_inv[entries]
-        self.ptr = np.concatenate([[0], np.cumsum(sizes)])
-        self.coef = self.coef[keep]
+        dead = np.zeros(self.size, dtype=np.bool_)
+        query = np.zeros((1, len(self.corner)))
+        for m in range(self.size):
+            lo, hi = self._ptr[m], self._ptr[m + 1]
+            query[0, self._index[lo:hi]] = 1.0 / self._value_inv[lo:hi]
+            dead[m] = True
+            dead[m] = self.values(query, dead)[0] <= query[0] @ self.corner + self._coef[m]
+            query[0, self._index[lo:hi]] = 0.0
+        sizes = np.diff(self._ptr[:self.size + 1])
+        entries = np.repeat(~dead, sizes)
+        self._index = self._index[:self.nnz][entries]
+        self._value_inv = self._value_inv[:self.nnz][entries]
+        self._ptr = np.concatenate([[0], np.cumsum(sizes[~dead])])
+        self._coef = self._coef[:self.size][~dead]
+        self.size, self.nnz = len(self._coef), len(self._index)
+        self.order = np.argsort(self._coef, kind="stable")
 
 
 def blind_lower_bound(dyn: Dynamics, seconds: float) -> LowerBound:
@@ -240,7 +316,7 @@ def informed_upper_bound(dyn: Dynamics, q_mdp: np.ndarray, seconds: float) -> np
     for _ in range(10_000):
         new = np.empty_like(q)
         for a in range(A):
-            weighted = (dyn.O[a][:, :, None] * q.T[:, None, :]).reshape(len(q.T), Z * A)
+            weighted = (dyn.O[a].T[:, :, None] * q.T[:, None, :]).reshape(len(q.T), Z * A)
             ahead = np.asarray(dyn.T[a] @ weighted).reshape(-1, Z, A)
             new[a] = dyn.R[a] + dyn.discount * ahead.max(axis=2).sum(axis=1)
         new = np.minimum(new, q)
@@ -251,6 +327,31 @@ def informed_upper_bound(dyn: Dynamics, q_mdp: np.ndarray, seconds: float) -> np
     return q.max(axis=0)
 
 
+@dataclass
+class _Node:
+    """A belief with the bounds of its successors as last computed: each still valid later.
+
+    ``joint[a, z]`` is the successor ``b_z`` times ``prob[a, z] = P(z | b, a)`` on the states
+    ``reach``; ``low``/``high`` are ``P(z) L(b_z)`` and ``P(z) U(b_z)``, ``best`` the vectors
+    behind ``low``.
+    """
+
+    belief: np.ndarray
+    reach: np.ndarray
+    joint: np.ndarray
+    prob: np.ndarray
+    immediate: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    best: np.ndarray
+
+    def successor(self, a: int, z: int) -> np.ndarray:
+        """The unnormalized successor ``P(z) b_z`` over all states."""
+        out = np.zeros(len(self.belief))
+        out[self.reach] = self.joint[a, z]
+        return out
+
+
 class _Backups:
     """Both bounds of one run, and their backups at a belief."""
 
@@ -259,34 +360,51 @@ class _Backups:
         self.lower = lower
         self.upper = upper
 
-    def q_values(self, belief: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The joint successors ``(A, Z, S)``, the lower and upper Q ``(A,)``, the lower and
-        upper values ``(A, Z)`` of the (unnormalized) successors and their best vectors."""
-        joint = self.dyn.joint(belief)
-        A, Z, S = joint.shape
-        flat = joint.reshape(A * Z, S)
-        low, chosen = self.lower.values(flat)
-        high = self.upper.values(flat)
-        immediate = self.dyn.R @ belief
+    def expand(self, belief: np.ndarray) -> _Node:
+        """Evaluate both bounds at every successor of ``belief``."""
+        reach, joint = self.dyn.successors(belief)
+        A, Z, _ = joint.shape
+        flat = joint.reshape(A * Z, -1)
+        prob = flat.sum(axis=1)
+        live = np.flatnonzero(prob > 0.0)
+        low, high = np.zeros(A * Z), np.zeros(A * Z)
+        best = np.zeros(A * Z, dtype=np.int64)
+        low[live], best[live] = self.lower.values(flat[live], reach)
+        queries = np.zeros((len(live), len(belief)))
+        queries[:, reach] = flat[live]
+        high[live] = self.upper.values(queries)
+        return _Node(belief, reach, joint, prob.reshape(A, Z), self.dyn.R @ belief,
+                     low.reshape(A, Z), high.reshape(A, Z), best.reshape(A, Z))
+
+    def q_values(self, node: _Node) -> tuple[np.ndarray, np.ndarray]:
+        """The lower and upper Q values ``(A,)`` at the node."""
         gamma = self.dyn.discount
-        low, high = low.reshape(A, Z), high.reshape(A, Z)
-        return (joint, immediate + gamma * low.sum(axis=1), immediate + gamma * high.sum(axis=1),
-                low, high, chosen.reshape(A, Z))
+        return (node.immediate + gamma * node.low.sum(axis=1),
+                node.immediate + gamma * node.high.sum(axis=1))
 
-    def backup(self, belief: np.ndarray) -> tuple[int, np.ndarray]:
-        """The lower bound's backed-up vector at ``belief`` (with its action); the upper bound
-        gets its backed-up value at ``belief`` as a new point where that is tighter."""
-        _, q_low, q_high, _, _, chosen = self.q_values(belief)
+    def refresh(self, node: _Node, a: int, z: int) -> None:
+        """Re-evaluate the node's successor ``(a, z)``, whose bounds have just been backed up."""
+        successor = node.successor(a, z)[None]
+        (low,), (best,) = self.lower.values(successor)
+        if low > node.low[a, z]:
+            node.low[a, z], node.best[a, z] = low, best
+        node.high[a, z] = min(node.high[a, z], self.upper.values(successor)[0])
+
+    def backup(self, node: _Node) -> tuple[int, np.ndarray]:
+        """The lower bound's backed-up vector at the node (with its action); the upper bound
+        gets its backed-up value there as a new point where that is tighter."""
+        q_low, q_high = self.q_values(node)
         value = float(q_high.max())
-        if value < self.upper.values(belief[None])[0] - 1e-12:
-            self.upper.add(belief, value)
+        if value < self.upper.values(node.belief[None])[0] - 1e-12:
+            self.upper.add(node.belief, value)
         a = int(np.argmax(q_low))
-        return a, self.dyn.backup_vector(a, self.lower.vectors[chosen[a]])
+        future = np.einsum("zs,zs->s", self.dyn.O[a], self.lower.vectors[node.best[a]])
+        return a, self.dyn.backup_vector(a, future)
 
-    def update(self, belief: np.ndarray) -> None:
-        """Back up both bounds at ``belief``."""
-        a, vector = self.backup(belief)
-        if vector @ belief > self.lower.values(belief[None])[0][0] + 1e-12:
+    def update(self, node: _Node) -> None:
+        """Back up both bounds at the node."""
+        a, vector = self.backup(node)
+        if vector @ node.belief > self.lower.values(node.belief[None])[0][0] + 1e-12:
             self.lower.add(a, vector)
 
 
@@ -294,24 +412,27 @@ def _hsvi_trial(run: _Backups, start: np.ndarray, epsilon: float, deadline: floa
     """Walk down from ``start`` while the weighted excess gap is positive; back up on return.
 
     At depth ``t`` the walk takes the action with the best upper Q and the observation ``z``
-    that maximizes ``P(z) (U(b_z) - L(b_z)) - P(z) epsilon / gamma^t``.
+    that maximizes ``P(z) (U(b_z) - L(b_z)) - P(z) epsilon / gamma^t``. On the way back each
+    node re-evaluates only the successor the walk took; the others keep their earlier (valid)
+    bounds.
     """
-    path = [start]
-    belief = start
+    path: list[tuple[_Node, int, int]] = []
+    node = run.expand(start)
     threshold = epsilon
     while time.perf_counter() < deadline:
-        joint, _, q_high, low, high, _ = run.q_values(belief)
-        a = int(np.argmax(q_high))
-        prob = joint[a].sum(axis=1)
+        a = int(np.argmax(run.q_values(node)[1]))
+        prob = node.prob[a]
         threshold /= run.dyn.discount
-        excess = high[a] - low[a] - prob * threshold
+        excess = node.high[a] - node.low[a] - prob * threshold
         z = int(np.argmax(excess))
         if excess[z] <= 0.0:
             break
-        belief = joint[a, z] / prob[z]
-        path.append(belief)
-    for b in reversed(path):
-        run.update(b)
+        path.append((node, a, z))
+        node = run.expand(node.successor(a, z) / prob[z])
+    run.update(node)
+    for parent, a, z in reversed(path):
+        run.refresh(parent, a, z)
+        run.update(parent)
 
 
 def sample_beliefs(dyn: Dynamics, start: np.ndarray, rng: np.random.Generator, count: int,
@@ -323,10 +444,12 @@ def sample_beliefs(dyn: Dynamics, start: np.ndarray, rng: np.random.Generator, c
     for steps in range(1, 50 * count):
         if len(found) >= count or time.perf_counter() > deadline:
             break
-        joint = dyn.joint(belief)[rng.integers(dyn.num_actions)]
+        reach, joint = dyn.successors(belief)
+        joint = joint[rng.integers(dyn.num_actions)]
         prob = joint.sum(axis=1)
         z = rng.choice(len(prob), p=prob / prob.sum())
-        belief = joint[z] / prob[z]
+        belief = np.zeros_like(start)
+        belief[reach] = joint[z] / prob[z]
         found.setdefault(np.round(belief, 12).tobytes(), belief)
         if steps % walk == 0:
             belief = start
@@ -351,7 +474,7 @@ def _perseus_stage(run: _Backups, beliefs: np.ndarray, rng: np.random.Generator,
             run.lower = new
             break
         i = int(rng.choice(waiting))
-        action, vector = run.backup(beliefs[i])
+        action, vector = run.backup(run.expand(beliefs[i]))
         if vector @ beliefs[i] < target[i]:
             action, vector = int(old.actions[best_old[i]]), old.vectors[best_old[i]]
         new.add(action, vector)
@@ -359,7 +482,7 @@ def _perseus_stage(run: _Backups, beliefs: np.ndarray, rng: np.random.Generator,
     else:
         run.lower = LowerBound(np.concatenate([old.actions, new.actions]),
                                np.vstack([old.vectors, new.vectors]))
-    run.backup(beliefs[0])
+    run.backup(run.expand(beliefs[0]))
 
 
 def _run_hsvi(run: _Backups, start: np.ndarray, rng: np.random.Generator,
@@ -403,14 +526,22 @@ def solve(
     valid at any stop). ``progress`` is called with the bounds after each trial (hsvi) or
     stage (perseus). ``rng`` draws Perseus's beliefs; hsvi is deterministic.
     """
-    from vigia.solvers.mdp import value_iteration
-
     if solver not in SOLVERS:
         raise UnknownNameError("solver", solver, SOLVERS)
     if not time_limit > 0 or not precision > 0:
         raise ConfigError(f"time_limit and precision must be positive, got {time_limit!r} "
                           f"and {precision!r}")
     rng = np.random.default_rng() if rng is None else rng
+    # Backups are many small matrix products: BLAS threads only cost time there.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _solve(model, solver, time_limit, precision, rng, progress)
+
+
+def _solve(model: POMDP, solver: str, time_limit: float, precision: float,
+           rng: np.random.Generator, progress: Progress | None) -> PointBasedResult:
+    from vigia.solvers.mdp import value_iteration
+
+    step = SOLVERS[solver]()
     started = time.perf_counter()
     deadline = started + time_limit
     dyn = Dynamics(model)
@@ -418,23 +549,30 @@ def solve(
     run = _Backups(dyn, blind_lower_bound(dyn, 0.05 * time_limit),
                    UpperBound(informed_upper_bound(dyn, mdp.Q + mdp.error_bound,
                                                    0.1 * time_limit)))
-    step = SOLVERS[solver]()
     start = np.asarray(model.start, dtype=np.float64)
     history: list[Bounds] = []
 
     def bounds() -> Bounds:
+        # Pruning may loosen the sawtooth a little; every value it gave was a valid bound.
+        upper = float(run.upper.values(start[None])[0])
+        if history:
+            upper = min(upper, history[-1].upper)
         return Bounds(time.perf_counter() - started, float(np.max(run.lower.vectors @ start)),
-                      float(run.upper.values(start[None])[0]), len(run.lower),
-                      len(run.upper), len(history))
+                      upper, len(run.lower), len(run.upper), len(history))
 
     now = bounds()
     history.append(now)
-    next_prune = 64
+    prune_upper = prune_lower = 64
     while now.gap > precision and time.perf_counter() < deadline:
         step(run, start, rng, deadline, now.gap)
-        if len(run.upper) > next_prune:
+        if len(run.upper) > prune_upper:
             run.upper.prune()
-            next_prune = 2 * max(len(run.upper), 32)
+            prune_upper = 2 * max(len(run.upper), 32)
+        if len(run.lower) > prune_lower:
+            run.lower.prune(sp.vstack([run.upper.beliefs(), sp.csr_array(start[None])],
+                                      format="csr"))
+            prune_lower = 2 * max(len(run.lower), 32)
+        run.lower.compact()
         now = bounds()
         history.append(now)
         if progress is not None:
@@ -442,6 +580,7 @@ def solve(
     alpha = run.lower.alpha()
     return PointBasedResult(
         lower=alpha.value(start), upper=now.upper, alpha=alpha,
-        seconds=time.perf_counter() - started, history=tuple(history), solver=solver,
+        seconds=time.perf_counter() - started, history=tuple(history),
+        solver=solver,
         converged=now.gap <= precision,
     )
