@@ -9,6 +9,7 @@ from vigia.errors import ModelError, ParseError, VigiaError
 from vigia.formats import load_factored, load_model
 from vigia.formats.factored import dump_factored, is_factored, parse_factored, read_factored
 from vigia.model.factored import (
+    AnyOf,
     Component,
     FactoredModel,
     Literal,
@@ -49,6 +50,7 @@ observation: W : fix given nominal : 0.9 0.1
 reward: go : 1
 reward: * from nominal to A : -2
 reward: fix wait to !nominal : 0.5
+reward: * from A|B=hi : 3
 """
 
 
@@ -79,7 +81,8 @@ def _by_hand() -> FactoredModel:
         ),
         rewards=(RewardRule(("go",), -1.0), RewardRule(None, 2.0, (Literal(None),),
                                                        (Literal("A"),)),
-                 RewardRule(("fix", "wait"), -0.5, (), (Literal(None, negated=True),))),
+                 RewardRule(("fix", "wait"), -0.5, (), (Literal(None, negated=True),)),
+                 RewardRule(None, -3.0, (AnyOf((Literal("A"), Literal("B", "hi"))),))),
         discount=0.9,
         start={"A": [0.3], "B": [0.2, 0.5, 0.3]},
     )
@@ -163,6 +166,7 @@ HEAD = ("discount: 1 actions: go fix\ncomponents: A B\ncomponent: M : x y z\n"
     ("transition: A : go given M=w : persist", "6:26", "a value of M (x y z)"),
     ("transition: A : go given M : persist", "6:26", "write M=VALUE"),
     ("transition: A : go given Z : persist", "6:26", "a literal on a state component"),
+    ("transition: A : go given A|Z : persist", "6:26", "a literal on a state component"),
     ("observation: X : fix : 0.5", "6:16", "an action that observes X"),
     ("observation: Q : go : 0.5", "6:14", "an observation component (X)"),
     ("observation: X : go : 0.5 0.5 0.5", "6:31", "too many numbers"),
@@ -230,5 +234,5 @@ def test_dump_reads_back_to_the_same_model():
     assert "transition: NNP : FP : arise 0.015 clear 0.05\n" in robot
     assert "transition: NNP : NP given NNA : persist\n" in robot
     assert "transition: NNP : GU : to 0.99 0.01\n" in robot
-    assert "reward: * from !nominal to nominal : 20.0\n" in robot
+    assert "reward: * from NNP|HP|RT|PP|WD|LST to !NNP !HP !RT !PP !WD !LST : 20.0\n" in robot
     assert "component: B : lo mid hi\n" in dump_factored(_by_hand())

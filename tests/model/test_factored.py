@@ -10,6 +10,7 @@ import pytest
 from vigia.errors import MemoryBudgetError, ModelError
 from vigia.model.factored import (
     BINARY,
+    AnyOf,
     Component,
     FactoredModel,
     Literal,
@@ -29,7 +30,13 @@ def _random_distribution(rng: np.random.Generator, *shape: int) -> np.ndarray:
     return p / p.sum(axis=-1, keepdims=True)
 
 
-def _random_literal(rng: np.random.Generator, comps: tuple[Component, ...]) -> Literal:
+def _random_literal(rng: np.random.Generator, comps: tuple[Component, ...]) -> Literal | AnyOf:
+    if rng.random() < 0.15:
+        return AnyOf((_one_literal(rng, comps), _one_literal(rng, comps)))
+    return _one_literal(rng, comps)
+
+
+def _one_literal(rng: np.random.Generator, comps: tuple[Component, ...]) -> Literal:
     if rng.random() < 0.1:
         return Literal(None, negated=bool(rng.random() < 0.5))
     comp = comps[rng.integers(len(comps))]
@@ -76,8 +83,13 @@ def _random_model(seed: int) -> FactoredModel:
                          start={"A": [0.3], "B": [0.2, 0.5, 0.3]})
 
 
-def _holds(lits, state: dict[str, str]) -> bool:
-    for lit in lits:
+def _holds(tests, state: dict[str, str]) -> bool:
+    for test in tests:
+        if isinstance(test, AnyOf):
+            if not any(_holds((lit,), state) for lit in test.literals):
+                return False
+            continue
+        lit = test
         if lit.component is None:
             hit = all(v in ("false", "lo") for v in state.values())
         else:
@@ -273,6 +285,7 @@ def test_binary_values():
     assert str(Literal("A", negated=True)) == "!A"
     assert str(Literal("B", "hi", negated=True)) == "B!=hi"
     assert str(Literal(None)) == "nominal"
+    assert str(AnyOf((Literal("A"), Literal(None, negated=True)))) == "A|!nominal"
 
 
 def test_a_model_too_large_for_the_memory_budget_is_refused_before_allocating():

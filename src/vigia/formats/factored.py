@@ -34,12 +34,14 @@ from vigia.formats.lexer import Cursor, Token, tokenize
 from vigia.model.factored import (
     NOMINAL,
     NONE,
+    AnyOf,
     Component,
     FactoredModel,
     Literal,
     NoisyOr,
     ObservationRule,
     RewardRule,
+    Test,
     TransitionRule,
     distribution_problem,
 )
@@ -118,7 +120,7 @@ def dump_factored(model: FactoredModel) -> str:
     return "\n".join(out) + "\n"
 
 
-def _head(actions: tuple[str, ...] | None, word: str, condition: tuple[Literal, ...]) -> str:
+def _head(actions: tuple[str, ...] | None, word: str, condition: tuple[Test, ...]) -> str:
     names = "*" if actions is None else " ".join(actions)
     return names + (f" {word} {' '.join(map(str, condition))}" if condition else "")
 
@@ -309,7 +311,7 @@ class _Parser:
 
     # -- pieces ------------------------------------------------------------------------------
 
-    def rule_head(self) -> tuple[tuple[str, ...] | None, tuple[Literal, ...]]:
+    def rule_head(self) -> tuple[tuple[str, ...] | None, tuple[Test, ...]]:
         self.c.expect(":")
         actions = self.actions_list(("given", ":"))
         given = self.condition() if self.c.accept("given") else ()
@@ -323,15 +325,22 @@ class _Parser:
             names.append(self.name(self.actions, "an action or " + " or ".join(map(repr, ends))))
         return tuple(names)
 
-    def condition(self) -> tuple[Literal, ...]:
+    def condition(self) -> tuple[Test, ...]:
         literals = [self.literal()]
         while (token := self.c.peek()) is not None and token.text not in ("to", ":"):
             literals.append(self.literal())
         return tuple(literals)
 
-    def literal(self) -> Literal:
-        token = self.c.next("a literal: C, !C, C=v, C!=v, nominal or !nominal")
-        text, negated = token.text, False
+    def literal(self) -> Test:
+        """A literal, or literals joined by ``|`` (any of them)."""
+        token = self.c.next("a literal: C, !C, C=v, C!=v, nominal, !nominal, or A|B")
+        parts = token.text.split("|")
+        if len(parts) == 1:
+            return self.one_literal(token, token.text)
+        return AnyOf(tuple(self.one_literal(token, part) for part in parts))
+
+    def one_literal(self, token: Token, text: str) -> Literal:
+        negated = False
         if "!=" in text:
             name, value = text.split("!=", 1)
             negated = True

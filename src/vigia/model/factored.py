@@ -78,7 +78,18 @@ class Literal:
         return f"{self.component}{'!=' if self.negated else '='}{self.value}"
 
 
-Condition = tuple[Literal, ...]  # a conjunction; () is always true
+@dataclass(frozen=True)
+class AnyOf:
+    """A disjunction of literals, written ``NNP|HP|RT``: holds where any of them holds."""
+
+    literals: tuple[Literal, ...]
+
+    def __str__(self) -> str:
+        return "|".join(map(str, self.literals))
+
+
+Test = Literal | AnyOf
+Condition = tuple[Test, ...]  # a conjunction; () is always true
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,7 +115,7 @@ class NoisyOr:
     """
 
     leak: float
-    causes: tuple[tuple[Literal, float], ...]
+    causes: tuple[tuple[Test, float], ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -209,17 +220,23 @@ class FactoredModel:
         return _joint_names(self.observation_components, self.observation_values, NONE)
 
     def holds(self, condition: Condition) -> np.ndarray:
-        """``(S,)`` bool: the joint states where every literal of ``condition`` holds."""
+        """``(S,)`` bool: the joint states where every test of ``condition`` holds."""
         mask = np.ones(self.num_states, dtype=bool)
-        values = self.state_values
-        for lit in condition:
-            if lit.component is None:
-                hit = ~values.any(axis=1)
+        for test in condition:
+            if isinstance(test, AnyOf):
+                mask &= np.logical_or.reduce([self._literal(lit) for lit in test.literals])
             else:
-                k, comp = self._component(lit.component)
-                hit = values[:, k] == comp.value_index(lit.value)
-            mask &= ~hit if lit.negated else hit
+                mask &= self._literal(test)
         return mask
+
+    def _literal(self, lit: Literal) -> np.ndarray:
+        values = self.state_values
+        if lit.component is None:
+            hit = ~values.any(axis=1)
+        else:
+            k, comp = self._component(lit.component)
+            hit = values[:, k] == comp.value_index(lit.value)
+        return ~hit if lit.negated else hit
 
     def _component(self, name: str) -> tuple[int, Component]:
         for k, comp in enumerate(self.components):
@@ -430,7 +447,9 @@ def _problems(model: FactoredModel) -> list[str]:
                 found.append(f"{where}: {UnknownNameError('action', action, model.actions)}")
 
     def check_condition(condition: Condition, where: str) -> None:
-        for lit in condition:
+        literals = [lit for test in condition for lit in
+                    (test.literals if isinstance(test, AnyOf) else (test,))]
+        for lit in literals:
             if lit.component is None:
                 continue
             comp = comps.get(lit.component)
