@@ -190,6 +190,8 @@ def test_memory_budget_refuses_before_allocating():
     for part in ("big.pomdp", "200000 states, 4 actions and 3 observations",
                  "1,280,027,200,000 bytes", "dense", "budget"):
         assert part in message, message
+    with pytest.raises(MemoryBudgetError, match=r"x.pomdp: 10000000000000 states: their names"):
+        parse_pomdp("discount: 0.9\nstates: 10000000000000\n", "x.pomdp")  # before naming them
     with pytest.raises(MemoryBudgetError, match=r"T entries expand to 4,000,000 numbers"):
         parse_pomdp("discount: 0.9\nstates: 2000\nactions: 1\nobservations: 1\n"
                     "T: 0 : * : * 0.5\n", memory_budget=10**8)

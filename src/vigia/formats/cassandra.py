@@ -69,6 +69,8 @@ _CHUNK = 1 << 20
 _MISSING = -2
 #: Bytes an expanded T or O entry takes while the reader sorts entries (indices, value, order).
 _BYTES_PER_ENTRY = 56
+#: Bytes a name takes (a short str and its place in the name tuple and the index).
+_BYTES_PER_NAME = 100
 # Where the fast line's groups are: (group index, kind) for each name, the value right after.
 _T_FIELDS = ((1, "action"), (2, "state"), (3, "state"))
 _O_FIELDS = ((1, "action"), (2, "state"), (3, "observation"))
@@ -116,7 +118,7 @@ def parse_pomdp(text: str, source: str = "<string>", *, storage: Storage = "auto
     split = first.start() if first else len(clean)
     end = _end_token(first)
     tokens = [*tokenize(clean[:split]), *([end] if end else [])]
-    head = _Preamble.parse(Cursor(tokens, source, clean), end, source)
+    head = _Preamble.parse(Cursor(tokens, source, clean), end, budget)
     _check_budget(head, storage, budget, source)
     body = _Body(head, source, clean, budget)
     if first:
@@ -153,7 +155,6 @@ def _check_budget(head: _Preamble, storage: Storage, budget: int, source: str) -
 class _Preamble:
     """What comes before the first T, O or R: sizes and names, discount, values, start."""
 
-    source: str
     discount: float = 0.0
     cost: bool = False
     names: dict[str, tuple[str, ...]] = field(default_factory=dict)
@@ -164,9 +165,10 @@ class _Preamble:
         return len(self.names[kind])
 
     @staticmethod
-    def parse(cur: Cursor, end: Token | None, source: str) -> _Preamble:
-        """The preamble from ``cur``, whose last token is ``end``, the first T, O or R (if any)."""
-        head = _Preamble(source)
+    def parse(cur: Cursor, end: Token | None, budget: int) -> _Preamble:
+        """The preamble from ``cur``, whose last token is ``end``, the first T, O or R (if any);
+        a count whose names alone would pass ``budget`` bytes is refused before they are made."""
+        head = _Preamble()
         seen: dict[str, Token] = {}
         while cur.peek() not in (None, end):
             token = cur.next("a preamble line")
@@ -192,7 +194,7 @@ class _Preamble:
                     raise cur.error(kind, "'reward' or 'cost'")
                 head.cost = kind.text == "cost"
             else:
-                head._declare(cur, _KINDS[word])
+                head._declare(cur, _KINDS[word], budget)
         for word in ("discount", "states", "actions", "observations"):
             if word not in seen:
                 raise cur.error(end, f"a '{word}:' line in the preamble",
@@ -202,12 +204,16 @@ class _Preamble:
             head.start = np.full(head.num("state"), 1.0 / head.num("state"))
         return head
 
-    def _declare(self, cur: Cursor, kind: str) -> None:
+    def _declare(self, cur: Cursor, kind: str, budget: int) -> None:
         first = cur.next(f"a number of {kind}s or their names")
         if _INDEX.fullmatch(first.text):
             count = int(first.text)
             if count < 1:
                 raise cur.error(first, f"a positive number of {kind}s")
+            if count * _BYTES_PER_NAME > budget:
+                raise MemoryBudgetError(
+                    f"{cur.source}: {count} {kind}s: their names alone need "
+                    f"{count * _BYTES_PER_NAME:,} bytes; the memory budget is {budget:,} bytes")
             names = tuple(str(i) for i in range(count))
         else:
             cur.i -= 1
