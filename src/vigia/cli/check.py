@@ -23,7 +23,8 @@ HELP = "read .POMDP (or factored) files: sizes, discount, sparsity, storage, con
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("files", nargs="+", metavar="FILE", help="model files to check")
+    parser.add_argument("files", nargs="+", metavar="FILE",
+                        help="model files to check ('robot': the embedded robot model)")
     parser.add_argument("--json", action="store_true",
                         help="one JSON object per file per line: file, states, actions, "
                              "observations, discount, storage, T_density, O_density, "
