@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import pytest
 
 from vigia.errors import ConfigError
@@ -15,7 +17,7 @@ from vigia.monitors import (
     Watchdog,
     load_monitors,
 )
-from vigia.monitors.base import in_range
+from vigia.monitors.base import parameter
 
 
 def test_default_config_runs_the_five_monitors_with_documented_defaults():
@@ -66,15 +68,13 @@ def test_a_missing_config_file_is_a_config_error(tmp_path):
         load_monitors(tmp_path / "nothere.toml")
 
 
+@dataclass(eq=False, kw_only=True)
 class Battery(Monitor):
     """A monitor of another kind, as a user would add one."""
 
     kind = "battery"
     default_component = "EPS"
-
-    def __init__(self, *, low: float = 0.2, **common: object) -> None:
-        self.low = in_range("low", low, 0.0, 1.0)
-        super().__init__(**common)  # type: ignore[arg-type]
+    low: float = parameter(0.2, high=1.0)
 
     def _reset(self) -> None:
         pass

@@ -15,11 +15,12 @@ in the data.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from abc import ABC, abstractmethod
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from vigia.errors import ConfigError
 
@@ -57,30 +58,51 @@ def in_range(key: str, value: float, low: float = 0.0, high: float = math.inf) -
     return float(value)
 
 
+def parameter(default: float, low: float = 0.0, high: float = math.inf) -> Any:
+    """A monitor parameter: a number strictly between ``low`` and ``high``, checked when the
+    monitor is made."""
+    return field(default=default, metadata={"low": low, "high": high})
+
+
+@dataclass(eq=False, kw_only=True)
 class Monitor(ABC):
-    """A symptom detector; subclasses implement :meth:`_reset` and :meth:`_check`."""
+    """A symptom detector; subclasses are dataclasses (``kw_only=True, eq=False``) whose
+    :func:`parameter` fields are their settings, and implement :meth:`_reset` and :meth:`_check`.
+
+    ``name`` defaults to the kind, ``component`` to the kind's observation component.
+    """
 
     #: The name a config uses for this kind of monitor.
-    kind: str
+    kind: ClassVar[str]
     #: The observation component (Table 3 of the paper) its firing reports, unless configured.
-    default_component: str
+    default_component: ClassVar[str]
     #: The telemetry fields it reads; a sample with a non-finite one is ignored.
-    fields: tuple[str, ...] = ("t", "x", "y", "theta")
+    fields: ClassVar[tuple[str, ...]] = ("t", "x", "y", "theta")
 
-    def __init__(
-        self,
-        *,
-        name: str | None = None,
-        component: str | None = None,
-        max_gap: float = DEFAULT_MAX_GAP,
-    ) -> None:
-        self.name = name or self.kind
-        self.component = component or self.default_component
-        self.max_gap = in_range("max_gap", max_gap)
+    name: str = ""
+    component: str = ""
+    #: Seconds between samples beyond which the data has a hole.
+    max_gap: float = parameter(DEFAULT_MAX_GAP)
+
+    def __post_init__(self) -> None:
+        self.name = self.name or self.kind
+        self.component = self.component or self.default_component
+        for f in dataclasses.fields(self):
+            if "low" in f.metadata:
+                setattr(self, f.name, in_range(f.name, getattr(self, f.name), f.metadata["low"],
+                                               f.metadata["high"]))
+        #: Samples ignored, by why (``nan``, ``duplicate``, ``out_of_order``, ``gap``).
         self.ignored: Counter[str] = Counter()
         #: How many samples it has judged (those not ignored).
         self.accepted = 0
         self.reset()
+
+    @classmethod
+    def parameters(cls) -> list[str]:
+        """What a config may set for this kind: its own parameters, then the shared ones."""
+        shared = [f.name for f in dataclasses.fields(Monitor)]
+        own = [f.name for f in dataclasses.fields(cls) if f.name not in shared]
+        return own + [name for name in shared if name != "name"]
 
     def reset(self) -> None:
         """Forget the past: called at the start of a run and whenever FP resumes."""
@@ -89,8 +111,7 @@ class Monitor(ABC):
 
     def settings(self) -> dict[str, object]:
         """The monitor's parameters, as a config would set them."""
-        return {k: v for k, v in vars(self).items()
-                if not k.startswith("_") and k not in ("name", "ignored", "accepted")}
+        return {name: getattr(self, name) for name in self.parameters()}
 
     def check(self, sample: Telemetry) -> Symptom | None:
         """Read one sample; the symptom if the monitored condition holds now, else ``None``."""

@@ -9,7 +9,6 @@ hold a ``[supervisor]`` table (read by :class:`vigia.supervisor.SupervisorConfig
 
 from __future__ import annotations
 
-import inspect
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -53,13 +52,6 @@ def read_config(path: str | Path | None = None) -> tuple[dict[str, object], str]
     return table, source
 
 
-def parameters(kind: type[Monitor]) -> list[str]:
-    """The parameters a config may set for ``kind``."""
-    own = [p for p in inspect.signature(kind.__init__).parameters if p not in ("self", "common")]
-    shared = [p for p in inspect.signature(Monitor.__init__).parameters if p not in ("self",)]
-    return own + [p for p in shared if p != "name"]
-
-
 def build_monitors(table: dict[str, object], source: str = "<config>") -> list[Monitor]:
     """The monitors of a parsed config's ``[monitors.*]`` tables, in file order."""
     section = table.get("monitors", {})
@@ -77,7 +69,7 @@ def build_monitors(table: dict[str, object], source: str = "<config>") -> list[M
                               f"{did_you_mean(str(kind_name), MONITOR_KINDS)}; "
                               f"known: {', '.join(MONITOR_KINDS)}")
         kind = MONITOR_KINDS[kind_name]
-        allowed = parameters(kind)
+        allowed = kind.parameters()
         for key in settings:
             if key not in allowed:
                 raise ConfigError(f"{where}: unknown parameter {key!r}{did_you_mean(key, allowed)}"

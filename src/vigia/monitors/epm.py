@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, in_range
+from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, parameter
 from vigia.monitors.geometry import distance_to_go
 
 if TYPE_CHECKING:
     from vigia.supervisor.telemetry import Telemetry
 
 
+@dataclass(eq=False, kw_only=True)
 class MotionProgressMonitor(Monitor):
     """Fires while, over the last ``window`` seconds, the robot moved (mean measured speed at
     least ``min_speed``) but its distance to go along the plan shrank by less than ``ratio``
@@ -33,20 +35,10 @@ class MotionProgressMonitor(Monitor):
     default_component = "EPM"
     fields = ("t", "x", "y", "v", "v_cmd")
 
-    def __init__(
-        self,
-        *,
-        window: float = 5.0,
-        ratio: float = 0.25,
-        min_expected: float = 0.5,
-        min_speed: float = 0.05,
-        **common: object,
-    ) -> None:
-        self.window = in_range("window", window)
-        self.ratio = in_range("ratio", ratio, 0.0, 1.0)
-        self.min_expected = in_range("min_expected", min_expected)
-        self.min_speed = in_range("min_speed", min_speed)
-        super().__init__(**common)  # type: ignore[arg-type]
+    window: float = parameter(5.0)
+    ratio: float = parameter(0.25, high=1.0)
+    min_expected: float = parameter(0.5)
+    min_speed: float = parameter(0.05)
 
     def _reset(self) -> None:
         #: (t, distance to go, commanded forward speed, measured speed) per sample.

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, in_range
+from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, parameter
 
 if TYPE_CHECKING:
     from vigia.supervisor.telemetry import Telemetry
 
 
+@dataclass(eq=False, kw_only=True)
 class ProgressMonitor(Monitor):
     """Fires while the robot should be progressing but has not moved ``radius`` metres in
     ``time_allowance`` seconds: Nav2's ``SimpleProgressChecker``, whose defaults these are
@@ -26,20 +28,10 @@ class ProgressMonitor(Monitor):
     kind = "EPS"
     default_component = "EPS"
 
-    def __init__(
-        self,
-        *,
-        radius: float = 0.5,
-        time_allowance: float = 10.0,
-        goal_tolerance: float = 0.25,
-        min_command: float = 0.01,
-        **common: object,
-    ) -> None:
-        self.radius = in_range("radius", radius)
-        self.time_allowance = in_range("time_allowance", time_allowance)
-        self.goal_tolerance = in_range("goal_tolerance", goal_tolerance)
-        self.min_command = in_range("min_command", min_command)
-        super().__init__(**common)  # type: ignore[arg-type]
+    radius: float = parameter(0.5)
+    time_allowance: float = parameter(10.0)
+    goal_tolerance: float = parameter(0.25)
+    min_command: float = parameter(0.01)
 
     def _reset(self) -> None:
         self._base: tuple[float, float, float] | None = None

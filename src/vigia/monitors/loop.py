@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vigia.monitors.base import Monitor, Symptom, in_range
+from vigia.monitors.base import Monitor, Symptom, parameter
 
 if TYPE_CHECKING:
     from vigia.supervisor.telemetry import Telemetry
 
 
+@dataclass(eq=False, kw_only=True)
 class LoopMonitor(Monitor):
     """Fires while the robot is within ``radius`` of a pose it left at least ``travel`` metres
     of travel ago.
@@ -28,20 +30,10 @@ class LoopMonitor(Monitor):
     default_component = "LD"
     fields = ("t", "x", "y")
 
-    def __init__(
-        self,
-        *,
-        radius: float = 0.5,
-        travel: float = 3.0,
-        spacing: float = 0.1,
-        memory: float = 50.0,
-        **common: object,
-    ) -> None:
-        self.radius = in_range("radius", radius)
-        self.travel = in_range("travel", travel)
-        self.spacing = in_range("spacing", spacing)
-        self.memory = in_range("memory", memory)
-        super().__init__(**common)  # type: ignore[arg-type]
+    radius: float = parameter(0.5)
+    travel: float = parameter(3.0)
+    spacing: float = parameter(0.1)
+    memory: float = parameter(50.0)
 
     def _reset(self) -> None:
         self._points: list[tuple[float, float, float, float]] = []  # (travel, x, y, t)

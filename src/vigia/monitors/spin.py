@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from vigia.monitors.base import Monitor, Symptom, in_range
+from vigia.monitors.base import Monitor, Symptom, parameter
 from vigia.monitors.geometry import wrap_angle
 
 if TYPE_CHECKING:
     from vigia.supervisor.telemetry import Telemetry
 
 
+@dataclass(eq=False, kw_only=True)
 class SpinMonitor(Monitor):
     """Fires while the heading has swept more than ``turn`` radians (one full turn, 2π) since
     the robot was last ``radius`` metres away from where it is (0.5 m, Nav2's progress radius).
@@ -25,11 +27,8 @@ class SpinMonitor(Monitor):
     kind = "SD"
     default_component = "SD"
 
-    def __init__(self, *, turn: float = 2 * math.pi, radius: float = 0.5,
-                 **common: object) -> None:
-        self.turn = in_range("turn", turn)
-        self.radius = in_range("radius", radius)
-        super().__init__(**common)  # type: ignore[arg-type]
+    turn: float = parameter(2 * math.pi)
+    radius: float = parameter(0.5)
 
     def _reset(self) -> None:
         self._anchor: tuple[float, float, float] | None = None  # (t, x, y)

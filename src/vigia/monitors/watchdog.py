@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, in_range
+from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, parameter
 from vigia.monitors.geometry import distance_to_go
 
 if TYPE_CHECKING:
     from vigia.supervisor.telemetry import Telemetry
 
 
+@dataclass(eq=False, kw_only=True)
 class Watchdog(Monitor):
     """Fires while a stretch of navigation has lasted more than ``factor`` times what its
     distance to go at the start should take at ``nominal_speed``, plus ``slack`` seconds.
@@ -28,18 +30,9 @@ class Watchdog(Monitor):
     default_component = "EPS"
     fields = ("t", "x", "y")
 
-    def __init__(
-        self,
-        *,
-        nominal_speed: float = 0.26,
-        factor: float = 3.0,
-        slack: float = 10.0,
-        **common: object,
-    ) -> None:
-        self.nominal_speed = in_range("nominal_speed", nominal_speed)
-        self.factor = in_range("factor", factor)
-        self.slack = in_range("slack", slack)
-        super().__init__(**common)  # type: ignore[arg-type]
+    nominal_speed: float = parameter(0.26)
+    factor: float = parameter(3.0)
+    slack: float = parameter(10.0)
 
     def _reset(self) -> None:
         self._goal: tuple[float, float] | None = None
