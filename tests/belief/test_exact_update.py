@@ -64,6 +64,9 @@ def test_predict_and_observation_probabilities(storage):
         predicted = b @ model.dense_T(a)
         np.testing.assert_allclose(updater.predict(b, a), predicted)
         np.testing.assert_allclose(updater.predict_batch(b[None], a)[0], predicted)
+        out = np.empty((1, model.num_states))
+        assert updater.predict_batch(b[None], a, out) is out
+        np.testing.assert_allclose(out[0], predicted)
         p = updater.observation_probabilities(b, a)
         np.testing.assert_allclose(p, predicted @ model.dense_O(a))
         assert p.shape == (model.num_observations,)

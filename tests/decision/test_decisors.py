@@ -85,9 +85,10 @@ def test_dual_mode_switches_at_the_threshold():
         == OPEN_RIGHT
 
 
+@pytest.mark.parametrize("storage", ["dense", "sparse"])
 @pytest.mark.parametrize("entropy_of", ["state", "action"])
-def test_expected_entropy_against_explicit_posteriors(entropy_of):
-    model = random_model(1)
+def test_expected_entropy_against_explicit_posteriors(entropy_of, storage):
+    model = random_model(1).with_storage(storage)
     mdp = value_iteration(model)
     decisor = make_decisor(("D-" if entropy_of == "state" else "A-") + "QMDP", model,
                            mdp=mdp, threshold=0.0)

@@ -4,10 +4,11 @@
 CSR for sparse models), a product with the column ``O[a][:, z]``, a normalization. A batch is
 grouped by action, so each group is one matrix product (BLAS, or a sparse product); a compiled
 kernel then applies each row's observation column and normalizes it in one pass, writing the
-rows back in place. Zero columns of ``O`` mark the observations an action cannot produce.
+rows back in place. An observation of probability zero (on the robot model, any monitor
+outside FP) shows as a zero sum, and only then does the slow, explaining path run.
 
-Transitions of independent components are Kronecker products, ``T[a] = kron(F, G)`` (on the
-robot model, FP's: the components before and after LST's parents): then a batch's product is
+Transitions of independent groups of components are Kronecker products, ``T[a] = kron(F, G)``
+(on the robot model every action's but NP's, 8 x 8 times 16 x 16): then a batch's product is
 two small ones, ``S (m + n)`` multiply-adds per belief instead of ``S**2``
 (:func:`kronecker_factors` finds them in the flat matrix, exactly, for any model).
 """
@@ -92,6 +93,8 @@ class BeliefUpdater:
     posterior is within a relative ``(S + 2) * 2**-24`` per entry of the float64 one after one
     update (7.7e-6 at 128 states; the tests hold 200-step runs to 1e-5), except probabilities
     below float32's smallest normal number, 1.2e-38, which lose precision or become 0.
+
+    An updater keeps work arrays between calls: give each thread its own.
     """
 
     def __init__(self, model: POMDP, *, on_impossible: OnImpossible = "raise",
@@ -166,13 +169,15 @@ class BeliefUpdater:
         belief = self._beliefs(belief, 1)
         return self._transition[a] @ belief if self._sparse else belief @ self._transition[a]
 
-    def predict_batch(self, beliefs: np.ndarray, action: int | str) -> np.ndarray:
-        """``beliefs T[a]`` for beliefs ``(B, S)`` and one action: the predicted beliefs."""
-        return self._predict_rows(self._beliefs(beliefs, 2), self._action(action))
+    def predict_batch(self, beliefs: np.ndarray, action: int | str,
+                      out: np.ndarray | None = None) -> np.ndarray:
+        """``beliefs T[a]`` for beliefs ``(B, S)`` and one action: the predicted beliefs, into
+        ``out`` (a ``(B, S)`` array of this updater's dtype) where given, as numpy does."""
+        return self._predict_rows(self._beliefs(beliefs, 2), self._action(action), out)
 
     def _predict_rows(self, beliefs: np.ndarray, a: int, out: np.ndarray | None = None
                       ) -> np.ndarray:
-        """``beliefs T[a]``, into ``out`` where given (dense models)."""
+        """``beliefs T[a]``, into ``out`` where given."""
         factors = self._factors[a]
         if factors is not None:
             # beliefs @ kron(F, G) as (B, m, n): G on the last axis, then F on the middle one.
@@ -184,12 +189,17 @@ class BeliefUpdater:
             np.matmul(Ft, inner, out=out.reshape(B, m, n))
             return out
         if self._sparse:
-            return np.ascontiguousarray((self._transition[a] @ beliefs.T).T)
+            predicted = (self._transition[a] @ beliefs.T).T
+            if out is None:
+                return np.ascontiguousarray(predicted)
+            out[...] = predicted
+            return out
         return np.matmul(beliefs, self._transition[a], out=out)
 
     def _work(self, slot: int, size: int) -> np.ndarray:
-        """A flat work array of ``size`` entries, kept between calls: products written into
-        memory already in use run about twice as fast as into fresh arrays."""
+        """A flat work array of ``size`` entries, kept between calls: a product written into
+        memory already in use skips the cost of fresh pages (measured 1.5 to 2 times faster
+        at batch 4096)."""
         if self._scratch[slot].size < size:
             self._scratch[slot] = np.empty(size, dtype=self.dtype)
         return self._scratch[slot][:size]

@@ -32,8 +32,26 @@ def _negative_plogp(p: np.ndarray) -> np.ndarray:
     return -np.einsum("...i,...i->...", p, logs) + 0.0  # + 0.0: no -0.0 in the reasons
 
 
+def _grouped_negative_plogp(p: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """``-sum p log p`` over each group of columns of ``p`` (B, C); groups begin at ``starts``."""
+    logs = np.log(p, out=np.zeros_like(p), where=p > 0.0)
+    return -np.add.reduceat(p * logs, starts, axis=1)
+
+
+def _side_by_side(blocks: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The blocks as one matrix, and the column where each begins."""
+    starts = np.cumsum([0] + [b.shape[1] for b in blocks[:-1]])
+    return np.ascontiguousarray(np.hstack(blocks)), starts
+
+
 class DualMode(Decisor):
-    """D-X (``entropy_of="state"``) or A-X (``entropy_of="action"``) around the decisor X."""
+    """D-X (``entropy_of="state"``) or A-X (``entropy_of="action"``) around the decisor X.
+
+    The expected entropies of all actions come from products of the beliefs with matrices
+    made once, side by side for all actions: ``T[a] O[a]`` (the observation's distribution),
+    for A-X ``T[a]`` times the joint ``Pr(pi(s') = a', z | s')``, for D-X ``T[a] H(z | s')``
+    and, per action, the predicted belief ``b T[a]`` itself.
+    """
 
     def __init__(self, model: POMDP, base: Decisor, policy: np.ndarray, threshold: float,
                  entropy_of: EntropyOf) -> None:
@@ -44,24 +62,23 @@ class DualMode(Decisor):
         self.name = f"{'D' if entropy_of == 'state' else 'A'}-{base.name}"
         self.model, self.base, self.threshold = model, base, float(threshold)
         self.entropy_of: EntropyOf = entropy_of
-        self.updater = BeliefUpdater(model)
         size = model.num_states if entropy_of == "state" else model.num_actions
         self._scale = float(np.log(size)) if size > 1 else 1.0
         self._votes = policy_votes(policy, model.num_actions)
-        # Per action: O's columns of the observations it can produce (S, Zp); for D-X the
-        # entropy of the observation in each next state (S,); for A-X the joint
-        # Pr(pi(s') = a', z | s') as columns (S, A' Zp), all-zero columns dropped.
-        self._observations: list[np.ndarray] = []
-        self._joint: list[np.ndarray] = []
+        observed, joint = [], []
         for a in range(model.num_actions):
             O = model.dense_O(a)
-            O = np.ascontiguousarray(O[:, O.any(axis=0)])
-            self._observations.append(O)
+            O = O[:, O.any(axis=0)]  # the observations a can produce
+            T = model.T[a]
+            observed.append(np.asarray(T @ O))
             if entropy_of == "state":
-                self._joint.append(_negative_plogp(O))
+                joint.append(np.asarray(T @ _negative_plogp(O))[:, None])
             else:
-                joint = (self._votes[:, :, None] * O[:, None, :]).reshape(O.shape[0], -1)
-                self._joint.append(np.ascontiguousarray(joint[:, joint.any(axis=0)]))
+                both = (self._votes[:, :, None] * O[:, None, :]).reshape(O.shape[0], -1)
+                joint.append(np.asarray(T @ both[:, both.any(axis=0)]))
+        self._observed, self._observed_starts = _side_by_side(observed)
+        self._joint, self._joint_starts = _side_by_side(joint)
+        self._updater = BeliefUpdater(model)  # D-X needs the predicted beliefs themselves
 
     def entropy(self, beliefs: np.ndarray) -> np.ndarray:
         """The normalized entropy of each belief's state (D-X) or action (A-X) distribution."""
@@ -77,14 +94,15 @@ class DualMode(Decisor):
         action cannot produce drop out.
         """
         beliefs = np.atleast_2d(beliefs)
-        found = np.empty((beliefs.shape[0], self.model.num_actions))
-        for a in range(self.model.num_actions):
-            predicted = self.updater.predict_batch(beliefs, a)
-            if self.entropy_of == "state":
-                joint = _negative_plogp(predicted) + predicted @ self._joint[a]
-            else:
-                joint = _negative_plogp(predicted @ self._joint[a])
-            found[:, a] = joint - _negative_plogp(predicted @ self._observations[a])
+        if self.entropy_of == "action":
+            joint = _grouped_negative_plogp(beliefs @ self._joint, self._joint_starts)
+        else:
+            predicted = np.empty_like(beliefs)
+            joint = np.stack([_negative_plogp(self._updater.predict_batch(beliefs, a, predicted))
+                              for a in range(self.model.num_actions)], axis=1)
+            joint += beliefs @ self._joint
+        found = joint - _grouped_negative_plogp(beliefs @ self._observed,
+                                                self._observed_starts)
         # H(X | z) >= 0; rounding can leave -1e-16 where it is 0.
         return np.maximum(found / self._scale, 0.0)
 
