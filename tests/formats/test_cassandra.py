@@ -157,6 +157,16 @@ def test_layout_comments_crlf_cr_and_several_statements_per_line():
     np.testing.assert_array_equal(dense(m, "T", 1), np.eye(2))
 
 
+def test_rows_on_one_line_or_running_on():
+    m = parse("T: a : s1 0.25 0.75\nT: a : s2 0.5\n0.5\nT: b : 1 1 0\nT: b : s1 uniform\n"
+              "O: a : s1 1 0\nO: a : s2 0 1\nO: b uniform\n")
+    np.testing.assert_array_equal(dense(m, "T", 0), [[0.25, 0.75], [0.5, 0.5]])
+    np.testing.assert_array_equal(dense(m, "T", 1), [[0.5, 0.5], [1.0, 0.0]])
+    np.testing.assert_array_equal(dense(m, "O", 0), np.eye(2))
+    fails(HEAD + "T: a : s3 0.5 0.5\n", "6:8:", "unknown state 's3'")
+    fails(HEAD + "T: a : s1 0.5 0.5\n0.1\n", "7:1:", "found '0.1'")
+
+
 def test_one_line_and_line_per_entry_read_the_same():
     lines = HEAD + "T: * : * : s1 1\nT: a : s2 : s1 0\nT: a : s2 : s2 1\nO: * uniform\n"
     m1, m2 = parse_pomdp(lines), parse_pomdp(lines.replace("\n", " "))

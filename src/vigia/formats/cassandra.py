@@ -63,6 +63,8 @@ _FAST_LINE = re.compile(
     r"|.*)$",
     re.M,
 )
+# A whole T or O row on one line: kind, action, state, the numbers.
+_FAST_ROW = re.compile(rf"[ \t]*([TO])[ \t]*:{_ID}:{_ID}((?:[ \t]+{_UNSIGNED})+)[ \t]*")
 _FIRST_BODY_TOKEN = re.compile(r"(?<![^\s:])[TOR](?![^\s:])")
 _COMMENT = re.compile(r"#[^\n]*")
 _CHUNK = 1 << 20
@@ -573,6 +575,10 @@ class _Body:
             value = np.array(list(map(float, map(itemgetter(ids_at[-1][0] + 1), sel))))
             table.block(*(x[ok] for x in ids), value[ok], picked[ok] + first_line, 0)
         generic = [i for i in np.flatnonzero(~fast).tolist() if lines[i].strip()]
+        rows_taken = self._rows(lines, generic, first_line, lookup)
+        if rows_taken:
+            fast[rows_taken] = True
+            generic = [i for i in generic if not fast[i]]
         fast_at = np.flatnonzero(fast)
         # A break: the first fast line after a generic one (or after the last chunk's end).
         starts = ([-1] if after_generic else []) + generic
@@ -586,6 +592,27 @@ class _Body:
         if generic:
             return not (fast_at.size and fast_at[-1] > generic[-1])
         return after_generic and not fast_at.size
+
+    def _rows(self, lines: list[str], candidates: list[int], first_line: int,
+              lookup: dict[str, dict[str, int]]) -> list[int]:
+        """Take the lines among ``candidates`` that are one whole T or O row of plain numbers
+        (``T: a : s p1 ... pS``, as the writer puts dense matrices); return their indices."""
+        taken = []
+        for i in candidates:
+            m = _FAST_ROW.fullmatch(lines[i])
+            if m is None:
+                continue
+            kind, action, state, numbers = m.groups()
+            table, cols = (self.T, "state") if kind == "T" else (self.O, "observation")
+            a = lookup["action"].get(action, _MISSING)
+            r = lookup["state"].get(state, _MISSING)
+            values = numbers.split()
+            if _MISSING in (a, r) or len(values) != self.head.num(cols):
+                continue
+            table.block(a, r, np.arange(len(values)), np.array(list(map(float, values))),
+                        first_line + i, 0)
+            taken.append(i)
+        return taken
 
     def _parse_generic(self) -> None:
         """Parse the lines the fast path left, a T/O/R token standing for each break."""
@@ -709,8 +736,8 @@ def _resolve(texts: list[str], table: dict[str, int]) -> np.ndarray:
 
 def dump_pomdp(model: POMDP) -> str:
     """``model`` as a normalized .POMDP text: names kept, ``values: reward``, a start vector,
-    T and O per action as whole matrices or (when mostly 0) nonzero entries, reward entries in
-    order with ``*`` for wildcards, every number in full precision (``repr``)."""
+    T and O per action as rows or (when mostly 0) nonzero entries, reward entries in order with
+    ``*`` for wildcards, every number in full precision (``repr``)."""
     check_consistency(model)
     kinds = (("states", "state", model.states), ("actions", "action", model.actions),
              ("observations", "observation", model.observations))
@@ -761,12 +788,14 @@ def _numbers_text(values: np.ndarray) -> str:
 
 def _matrix_text(letter: str, action: str, m: Matrix, rows: tuple[str, ...],
                  cols: tuple[str, ...]) -> str:
-    """A whole matrix when at least a third of it is nonzero, else its nonzero entries."""
+    """One row per line when at least a third of the matrix is nonzero, else its nonzero
+    entries, one per line."""
     coo = sp.coo_array(m)
     keep = coo.data != 0
     if 3 * np.count_nonzero(keep) > m.shape[0] * m.shape[1]:
         dense = m.toarray() if sp.issparse(m) else m
-        return f"{letter}: {action}\n" + "\n".join(_numbers_text(row) for row in dense) + "\n"
+        return "".join(f"{letter}: {action} : {name} {_numbers_text(row)}\n"
+                       for name, row in zip(rows, dense, strict=True))
     return "".join(f"{letter}: {action} : {rows[r]} : {cols[c]} {v!r}\n" for r, c, v in
                    zip(coo.row[keep].tolist(), coo.col[keep].tolist(),
                        coo.data[keep].tolist(), strict=True))
