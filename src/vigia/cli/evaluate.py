@@ -7,7 +7,9 @@ import json
 import sys
 from pathlib import Path
 
+from vigia.errors import ConfigError
 from vigia.formats import load_model
+from vigia.formats.alpha import read_alpha
 from vigia.sim.evaluation import (
     DEFAULT_EPISODES,
     POLICY_SECONDS,
@@ -37,6 +39,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              f"(default {SWEEP_EPISODES})")
     parser.add_argument("--policy-seconds", type=float, default=POLICY_SECONDS,
                         help=f"time to solve the point-based policy (default {POLICY_SECONDS:g})")
+    parser.add_argument("--policy", type=Path, metavar="FILE.alpha",
+                        help="alpha vectors for POLICY (from vigia solve -o), instead of solving")
     parser.add_argument("--tolerance", type=float, default=TAIL_TOLERANCE,
                         help="bound on the discounted reward beyond the horizon "
                              f"(default {TAIL_TOLERANCE:g})")
@@ -47,8 +51,17 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     model = load_model(args.model)
+    policy = None
+    if args.policy is not None:
+        try:
+            policy = read_alpha(args.policy)
+        except OSError as error:
+            raise ConfigError(f"cannot read the policy {args.policy}: "
+                              f"{error.strerror or error}; write one with vigia solve MODEL -o "
+                              "FILE.alpha") from None
     found = evaluate(model, episodes=args.episodes, seed=args.seed, strategies=args.strategies,
                      sweep_episodes=args.sweep_episodes, policy_seconds=args.policy_seconds,
+                     policy=policy,
                      tolerance=args.tolerance, horizon=args.horizon, progress=not args.quiet)
     from vigia.plots.evaluation import plot_evaluation
 
@@ -59,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"{found.model}: discount {found.discount:g}, {found.episodes:,} episodes of "
           f"{found.horizon} steps (discounted tail < {found.tail_bound:.2g}), seed {found.seed}")
     print(found.table())
-    if found.policy:
+    if args.policy is not None:
+        print(f"POLICY: the alpha vectors of {args.policy}")
+    elif found.policy:
         print(f"POLICY: point-based, solved in {found.policy['seconds']:.1f} s, bounds at the "
               f"start belief [{found.policy['lower']:.4g}, {found.policy['upper']:.4g}]")
     for note in found.notes:

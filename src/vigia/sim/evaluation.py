@@ -18,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from vigia.decision import STRATEGIES, make_decisor
+from vigia.decision.alpha import AlphaVectors
 from vigia.decision.base import Decisor
 from vigia.errors import ConfigError, UnknownNameError
 from vigia.model import POMDP
@@ -68,6 +69,7 @@ class Evaluation:
     results: list[Row]
     sweep: list[Row]
     notes: list[str] = field(default_factory=list)
+    #: How POLICY was solved here (time limit, seconds, bounds at the start); empty when given.
     policy: dict[str, float] = field(default_factory=dict)
     seconds: float = 0.0
 
@@ -117,15 +119,17 @@ def evaluate(
     thresholds: Sequence[float] = THRESHOLDS,
     sweep_episodes: int = SWEEP_EPISODES,
     policy_seconds: float = POLICY_SECONDS,
+    policy: AlphaVectors | None = None,
     tolerance: float = TAIL_TOLERANCE,
     horizon: int | None = None,
     progress: bool = True,
 ) -> Evaluation:
     """Simulate every strategy (or those named) from each start on ``episodes`` episodes.
 
-    Strategies: the decisors of :data:`vigia.decision.STRATEGIES` (``POLICY`` is the
-    point-based policy, solved for ``policy_seconds``) and, on the robot model, the baselines
-    ``NOMINAL`` (always FP) and ``ROUND-ROBIN`` (Nav2-style recoveries).
+    Strategies: the decisors of :data:`vigia.decision.STRATEGIES` (``POLICY`` acts by the
+    alpha vectors ``policy``, or where none are given by the point-based policy solved here for
+    ``policy_seconds``) and, on the robot model, the baselines ``NOMINAL`` (always FP) and
+    ``ROUND-ROBIN`` (Nav2-style recoveries).
     """
     began = time.perf_counter()
     if sweep_episodes < 1:
@@ -145,12 +149,13 @@ def evaluate(
                                  + sweep_episodes * len(dual) * len(thresholds)) * len(starts)
     bar = tqdm(total=steps, unit="step", unit_scale=True, file=sys.stderr, disable=not progress,
                desc="evaluate", mininterval=0.5)
-    policy: dict[str, float] = {}
+    solved: dict[str, float] = {}
     fixed: dict[str, Decisor] = {b.name: b for b in baselines}
     for name in chosen:
         if name == "POLICY":
-            alpha, policy = _solve_policy(model, policy_seconds, seed, bar)
-            fixed[name] = make_decisor(name, model, mdp=mdp, alpha=alpha)
+            if policy is None:
+                policy, solved = _solve_policy(model, policy_seconds, seed, bar)
+            fixed[name] = make_decisor(name, model, mdp=mdp, alpha=policy)
         elif name not in dual and name not in fixed:
             fixed[name] = make_decisor(name, model, mdp=mdp)
 
@@ -179,12 +184,12 @@ def evaluate(
         notes.append("start 'random': the model's start belief leaves states out, so the "
                      "belief is uniform (as the state is drawn)")
     return Evaluation(model.source, model.discount, seed, episodes, simulator.horizon,
-                      simulator.tail_bound, results, swept, notes, policy,
+                      simulator.tail_bound, results, swept, notes, solved,
                       time.perf_counter() - began)
 
 
 def _solve_policy(model: POMDP, seconds: float, seed: int, bar: tqdm
-                  ) -> tuple[object, dict[str, float]]:
+                  ) -> tuple[AlphaVectors, dict[str, float]]:
     """Solve the point-based policy once; its bounds at the model's start belief."""
     from vigia.solvers.pointbased import solve
 
