@@ -166,3 +166,21 @@ def test_make_decisor_errors():
         make_decisor("MLS", model, threshold=0.3)
     with pytest.raises(ConfigError, match="vigia solve"):
         make_decisor("POLICY", model)
+
+
+def test_only_dual_modes_take_a_threshold():
+    for name in ("OMNI", "QMDP", "POLICY"):
+        with pytest.raises(ConfigError, match=f"{name} takes no entropy threshold"):
+            make_decisor(name, tiger(), threshold=0.5)
+
+
+def test_policy_acts_by_its_alpha_vectors():
+    from vigia.decision.alpha import AlphaVectors
+
+    # Two vectors: open-right pays where the tiger is left, open-left where it is right.
+    alpha = AlphaVectors(np.array([OPEN_RIGHT, OPEN_LEFT]), np.array([[10.0, -100.0],
+                                                                     [-100.0, 10.0]]))
+    policy = make_decisor("POLICY", tiger(), alpha=alpha)
+    assert policy.name == "POLICY"
+    assert policy.decide(np.array([0.9, 0.1])).action == OPEN_RIGHT
+    assert policy.decide_batch(np.array([[0.9, 0.1], [0.2, 0.8]])).tolist() == [2, 1]

@@ -44,6 +44,11 @@ def make_decisor(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
     """
     if name not in STRATEGIES:
         raise UnknownNameError("strategy", name, STRATEGIES)
+    mode, _, inner = name.rpartition("-")
+    if threshold is None and mode:
+        raise ConfigError(f"{name} needs an entropy threshold K in [0, 1]")
+    if threshold is not None and not mode:
+        raise ConfigError(f"{name} takes no entropy threshold (only D-X and A-X do)")
     if name == "POLICY":
         if alpha is None:
             raise ConfigError("POLICY acts by alpha vectors: solve the model first (vigia "
@@ -57,16 +62,11 @@ def make_decisor(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
         mdp = value_iteration(model)
     if name == "OMNI":
         return Omniscient(model, mdp)
-    mode, _, inner = name.rpartition("-")
     base = _COMDP[inner](model, mdp)
     if not mode:
-        if threshold is not None:
-            raise ConfigError(f"{name} takes no entropy threshold (only D-X and A-X do)")
         return base
-    if threshold is None:
-        raise ConfigError(f"{name} needs an entropy threshold K in [0, 1]")
+    assert threshold is not None
     return DualMode(model, base, mdp.policy, threshold, "state" if mode == "D" else "action")
-
 
 __all__ = [
     "STRATEGIES",
