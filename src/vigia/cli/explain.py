@@ -58,7 +58,9 @@ def table(steps: list[Step]) -> list[str]:
     components = list(steps[0].marginals) if steps else []
     head = (f"{'step':>4}  {'action':<6}  {'observation':<12}  {'most likely states':<34}  "
             + "  ".join(f"{c:>5}" for c in components))
-    lines = [head, "-" * len(head)]
+    lines = ["each step: the action chosen from the belief so far (why), the observation that "
+             "came back, and the belief after it (most likely states, each component's "
+             "marginal)", "", head, "-" * len(head)]
     for s in steps:
         top = ", ".join(f"{name} {p:.2f}" for name, p in s.top_states)
         lines.append(f"{s.index:>4}  {s.action:<6}  {s.observation:<12}  {top:<34}  "
