@@ -32,15 +32,15 @@ def robot():  # type: ignore[no-untyped-def]
     return robot_model()
 
 
-def supervised(robot, samples, sinks=()):  # type: ignore[no-untyped-def]
-    clock = SimulatedClock()
+def supervised(robot, samples, sinks=(), start=0.0):  # type: ignore[no-untyped-def]
+    clock = SimulatedClock(start)
     adapter = FakeAdapter(clock, samples, outcomes=OUTCOMES)
     return Supervisor(robot, adapter, clock=clock, sinks=sinks).run()
 
 
 def what_happened(result):  # type: ignore[no-untyped-def]
     return [(s.action, s.ended_by, sorted(s.outcome), s.observation, s.next_action, s.reason,
-             [(y.monitor, y.t, y.why) for y in s.symptoms], round(s.t_start, 6),
+             [(y.monitor, round(y.t, 6), y.why) for y in s.symptoms], round(s.t_start, 6),
              round(s.t_end, 6)) for s in result.steps]
 
 
@@ -124,4 +124,13 @@ def test_the_replay_uses_the_recorded_settings_and_monitors(tmp_path, robot, cor
     assert [(m.name, m.settings()) for m in again_monitors] == [
         (m.name, m.settings()) for m in monitors]
     again, _ = replay(recording, robot)
+    assert what_happened(again) == what_happened(live)
+
+
+def test_a_run_on_a_clock_far_from_zero_replays_exactly(tmp_path, robot, corridor_telemetry):
+    start = 86_400.123_456_7  # a day into a wall clock, at no round time
+    samples = [dataclasses.replace(s, t=start + s.t) for s in corridor_telemetry(40.0)]
+    live = supervised(robot, samples, [BagRecorder(tmp_path / "run")], start=start)
+    assert {"GO", "NP"} <= set(live.actions)
+    again, _ = replay(read_bag(tmp_path / "run"), robot)
     assert what_happened(again) == what_happened(live)

@@ -76,7 +76,7 @@ class RunResult:
 
     def summary(self) -> dict[str, object]:
         return {"reason": self.reason.value, "message": self.message, "steps": len(self.steps),
-                "t_end": round(self.t_end, 4), "duration": round(self.duration, 4),
+                "t_end": self.t_end, "duration": round(self.duration, 4),
                 "actions": self.actions, "ignored": self.ignored,
                 "sink_errors": list(self.sink_errors)}
 
@@ -293,7 +293,7 @@ class Supervisor:
             "monitors": [{"name": m.name, "kind": m.kind, "component": m.component,
                           **m.settings()} for m in self.monitors],
             "seed": seed,
-            "t_start": round(t0, 4),
+            "t_start": t0,  # exact: a replay ticks from it
             "top_states": [[n, round(p, 6)] for n, p in self._top(belief)],
             "marginals": {k: round(p, 6) for k, p in component_marginals(self.model,
                                                                          belief).items()},

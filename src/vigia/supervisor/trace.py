@@ -54,8 +54,8 @@ class StepRecord:
         return {
             "kind": "step",
             "index": self.index,
-            "t_start": round(self.t_start, 4),
-            "t_end": round(self.t_end, 4),
+            "t_start": self.t_start,  # exact, as the replay of a recording needs them
+            "t_end": self.t_end,
             "action": self.action,
             "ended_by": self.ended_by,
             "outcome": sorted(self.outcome),
