@@ -150,7 +150,7 @@ class _Parser:
         self.components: list[Component] = []
         self.observation_components: list[Component] = []
         self.observable: dict[str, tuple[str, ...]] = {}
-        self.start: str | dict[str, tuple[float, ...]] = NOMINAL
+        self.start: str | dict[str, list[float]] = NOMINAL
         self.transitions: list[TransitionRule] = []
         self.observations: list[ObservationRule] = []
         self.rewards: list[RewardRule] = []
@@ -235,14 +235,16 @@ class _Parser:
         if self.c.accept(NOMINAL) or self.c.accept("uniform"):
             self.start = self.c.peek(-1).text  # type: ignore[union-attr]
             return
-        marginals: dict[str, tuple[float, ...]] = {}
+        marginals: dict[str, list[float]] = {}
         while True:
-            token = self.c.peek()
             comp = self.component(self.name(self.state_names(),
                                             "'nominal', 'uniform' or a state component"))
+            token = self.c.peek()
             count = 1 if comp.is_binary and not self.at_number(1) else len(comp.values)
-            marginals[comp.name] = self.probabilities(count, token, f"the start marginal of "
-                                                      f"{comp.name}").tolist()
+            p = self.probabilities(count, token, f"the start marginal of {comp.name}")
+            if count > 1:
+                self.check(p, token)
+            marginals[comp.name] = p.tolist()
             if not self.in_statement():
                 break
         self.start = marginals
@@ -255,7 +257,9 @@ class _Parser:
         if self.c.accept("persist"):
             table = np.eye(K)
         elif self.c.accept("to"):
+            token = self.c.peek()
             table = self.probabilities(K, token, f"the next value of {comp.name}")
+            self.check(table, token)
         elif token is not None and token.text in ("arise", "clear"):
             if not comp.is_binary:
                 raise self.c.error(token, f"{K}x{K} numbers or 'to', {comp.name} is multi-valued")
