@@ -170,7 +170,7 @@ HEAD = ("discount: 1 actions: go fix\ncomponents: A B\ncomponent: M : x y z\n"
     ("transition: A : go given M : persist", "6:26", "write M=VALUE"),
     ("transition: A : go given Z : persist", "6:26", "a literal on a state component"),
     ("transition: A : go given A|Z : persist", "6:26", "a literal on a state component"),
-    ("observation: X : fix : 0.5", "6:16", "an action that observes X"),
+    ("observation: X : fix : 0.5", "6:18", "an action that observes X"),
     ("observation: Q : go : 0.5", "6:14", "an observation component (X)"),
     ("observation: X : go : 0.5 0.5 0.5", "6:31", "too many numbers"),
     ("observation: X : go : noisy-or 0.1", "6:32", "expected 'leak'"),

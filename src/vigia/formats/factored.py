@@ -275,7 +275,7 @@ class _Parser:
 
     def observation_(self) -> None:
         comp = self.obs_component(self.name(self.obs_names(), "an observation component"))
-        head = self.c.peek()
+        head = self.c.peek(1)  # the first action named
         actions, given = self.rule_head()
         for action in actions or ():
             if comp.name not in self.observable.get(action, ()):
