@@ -71,6 +71,14 @@ def test_topic_names_are_configurable(tmp_path, write_bag, corridor_telemetry):
     assert len(bag.samples) == 21 and bag.samples[5].v_cmd == 0.3
 
 
+def test_without_a_goal_topic_the_goal_is_the_end_of_the_plan(tmp_path, write_bag,
+                                                              corridor_telemetry):
+    bag = read_bag(write_bag(tmp_path / "run", corridor_telemetry(2.0), goal=None))
+    assert bag.warnings[0].startswith("no goal topic '/goal_pose': the goal is taken as the end "
+                                      "of the plan")
+    assert all(s.goal == (10.0, 0.0) for s in bag.samples)
+
+
 def test_missing_command_plan_and_goal_are_stated_degradations(tmp_path, write_bag,
                                                                corridor_telemetry):
     folder = write_bag(tmp_path / "run", corridor_telemetry(2.0), cmd_vel=None, plan=None,

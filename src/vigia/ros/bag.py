@@ -10,7 +10,8 @@ What cannot be read is an error that says what to do; what can be read only in p
 degradation, listed in :attr:`Recording.warnings`:
 
 - no command topic: ``v_cmd, w_cmd`` are ``nan``, so EPM ignores (and counts) every sample;
-- no plan or goal topic: ``path`` / ``goal`` stay ``None`` (EPS then judges by the command);
+- no plan topic: ``path`` stays ``None`` (progress is measured straight to the goal);
+- no goal topic (Nav2 takes goals by action): the goal is the end of the plan, if any;
 - no pose estimate while the odometry and the plan name different frames: said, since progress
   along the plan is then measured across frames; samples before the first estimate: counted;
 - a topic of a type vigia does not read: listed in :attr:`Recording.skipped`;
@@ -175,7 +176,9 @@ _MISSING = {
     "command": "the commanded speed is unknown (nan), so EPM cannot judge and counts every "
                "sample as nan",
     "plan": "no path: progress is measured straight to the goal",
-    "goal": "no goal: EPS expects progress only while the robot is commanded to move",
+    "goal": "the goal is taken as the end of the plan (Nav2 sends goals by action, not topic); "
+            "with no plan either, EPS expects progress only while the robot is commanded to "
+            "move",
 }
 
 
@@ -220,8 +223,12 @@ def _telemetry(events: list[tuple[int, int, int, str, Any]], topics: Topics, tim
             odom_pose = (pose.position.x, pose.position.y, m.yaw(pose.orientation))
             x, y, theta = odom_pose if correction is None else compose(correction, odom_pose)
             before_estimate += has_estimate and correction is None
+            if goal is None and plan is not None and len(plan):
+                aim: tuple[float, float] | None = (float(plan[-1, 0]), float(plan[-1, 1]))
+            else:
+                aim = goal
             samples.append(Telemetry(t, x, y, theta, twist.linear.x, twist.angular.z, cmd[0],
-                                     cmd[1], plan, goal))
+                                     cmd[1], plan, aim))
     if before_estimate:
         warnings.append(f"{before_estimate} odometry sample(s) before the first pose estimate on "
                         f"{topics.pose} keep the odometry frame")
