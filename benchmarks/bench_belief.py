@@ -5,8 +5,7 @@ included) and batched updates (goal: 2,000,000 beliefs/s or more at batch 4096),
 ratio against a plain numpy baseline run in the same process: ``x = b @ T[a] * O[a][:, z]``,
 ``x / x.sum()``, one belief at a time. The batch holds beliefs, actions and observations as they
 occur: robot episodes run under MLS, half from the nominal state, half from a random one. A
-second batch is all FP (the one dense action, with 16 observations): the worst case. Both run
-in float64 (exact) and in float32 (``BeliefUpdater(model, dtype=np.float32)``). Decisors:
+second batch is all FP (the action with 16 observations). Decisors:
 ``decide_batch`` on 10,000 beliefs, against the same decisor's ``decide`` one belief at a time.
 
     .venv/bin/python benchmarks/bench_belief.py
@@ -77,7 +76,6 @@ def occurring_batch(model: POMDP, size: int, steps: int, seed: int
 def main() -> None:
     model = load_model("robot")
     updater = BeliefUpdater(model)
-    fast = BeliefUpdater(model, dtype=np.float32)
     T = [model.dense_T(a) for a in range(model.num_actions)]
     O = [model.dense_O(a) for a in range(model.num_actions)]
 
@@ -114,14 +112,9 @@ def main() -> None:
     loop = statistics.median(per_call(
         lambda: [baseline(*row) for row in zip(beliefs[:512], actions[:512],
                                                observations[:512], strict=True)], 1, 5)) / 512
-    beliefs32 = beliefs.astype(np.float32)
-    for label, up, bs, acts, obs in (
-        ("batch 4096, occurring mix", updater, beliefs, actions, observations),
-        ("batch 4096, all FP", updater, beliefs, fp_only, fp_obs),
-        ("batch 4096, occurring mix, float32", fast, beliefs32, actions, observations),
-        ("batch 4096, all FP, float32", fast, beliefs32, fp_only, fp_obs),
-    ):
-        t = statistics.median(per_call(lambda u=up, b=bs, a=acts, o=obs: u.update_batch(b, a, o),
+    for label, acts, obs in (("batch 4096, occurring mix", actions, observations),
+                             ("batch 4096, all FP", fp_only, fp_obs)):
+        t = statistics.median(per_call(lambda a=acts, o=obs: updater.update_batch(beliefs, a, o),
                                        20, 7)) / BATCH
         print(f"{label:34s} {t * 1e6:9.3f} us {1 / t:10,.0f} /s {loop / t:8.1f}x "
               f"{'met' if 1 / t >= BATCH_GOAL else 'MISSED':>6s}")

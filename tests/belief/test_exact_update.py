@@ -145,37 +145,6 @@ def test_bad_on_impossible_is_refused():
 
 
 
-def test_float32_tracks_float64_over_long_runs():
-    from vigia.formats import load_model
-
-    model = load_model("robot")
-    exact, fast = BeliefUpdater(model), BeliefUpdater(model, dtype=np.float32)
-    rng = np.random.default_rng(7)
-    B = 64
-    b64 = np.tile(model.start, (B, 1))
-    b32 = b64.astype(np.float32)
-    worst = 0.0
-    for _ in range(200):
-        actions = rng.integers(model.num_actions, size=B)
-        p = np.array([exact.observation_probabilities(b, a) for b, a in zip(b64, actions,
-                                                                             strict=True)])
-        obs = np.array([rng.choice(model.num_observations, p=row / row.sum()) for row in p])
-        b64 = exact.update_batch(b64, actions, obs)
-        b32 = fast.update_batch(b32, actions, obs)
-        assert b32.dtype == np.float32
-        big = b64 > 1e-30
-        worst = max(worst, float(np.max(np.abs(b32[big] - b64[big]) / b64[big])))
-    assert worst <= 1e-5
-    single = fast.update(b32[0], 0, 0)
-    assert single.dtype == np.float32
-    np.testing.assert_allclose(single, exact.update(b64[0], 0, 0), rtol=1e-4)
-
-
-def test_only_float_precisions():
-    with pytest.raises(VigiaError, match="float64 or float32, not int64"):
-        BeliefUpdater(random_model(0), dtype=np.int64)
-
-
 def test_kronecker_factors_are_found_exactly():
     from vigia.belief.exact import kronecker_factors
 

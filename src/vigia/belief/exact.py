@@ -85,27 +85,15 @@ class BeliefUpdater:
     ``"raise"`` raises :class:`~vigia.errors.ImpossibleObservationError` naming the belief, the
     action and the observation; ``"predict"`` returns the predicted belief ``b T[a]`` and warns
     with :class:`ImpossibleObservationWarning`. Actions and observations are indices or names.
-    Beliefs are arrays of shape ``(S,)`` (or ``(B, S)``) that sum to 1.
-
-    ``dtype`` is the precision of the beliefs returned and of the products: float64 (the
-    default), or float32 where speed matters more (a simulator's batches: about three times the
-    float64 rate on the robot model). All terms are nonnegative, so nothing cancels: a float32
-    posterior is within a relative ``(S + 2) * 2**-24`` per entry of the float64 one after one
-    update (7.7e-6 at 128 states; the tests hold 200-step runs to 1e-5), except probabilities
-    below float32's smallest normal number, 1.2e-38, which lose precision or become 0.
-
-    An updater keeps work arrays between calls: give each thread its own.
+    Beliefs are float64 arrays of shape ``(S,)`` (or ``(B, S)``) that sum to 1. An updater
+    keeps work arrays between calls: give each thread its own.
     """
 
-    def __init__(self, model: POMDP, *, on_impossible: OnImpossible = "raise",
-                 dtype: type[np.floating] = np.float64) -> None:
+    def __init__(self, model: POMDP, *, on_impossible: OnImpossible = "raise") -> None:
         if on_impossible not in ("raise", "predict"):
             raise VigiaError(
                 f"on_impossible must be 'raise' or 'predict', not {on_impossible!r}"
             )
-        self.dtype = np.dtype(dtype)
-        if self.dtype not in (np.float32, np.float64):
-            raise VigiaError(f"dtype must be float64 or float32, not {self.dtype}")
         self.model = model
         self.on_impossible: OnImpossible = on_impossible
         self.num_states = model.num_states
@@ -113,8 +101,8 @@ class BeliefUpdater:
         # Sparse models multiply from the left by the transpose, which CSR does fastest.
         self._sparse = model.is_sparse
         self._transition = [
-            sp.csr_array(sp.csr_array(t).T, dtype=self.dtype) if self._sparse
-            else model.dense_T(a).astype(self.dtype) for a, t in enumerate(model.T)
+            sp.csr_array(sp.csr_array(t).T) if self._sparse else model.dense_T(a)
+            for a, t in enumerate(model.T)
         ]
         # (F^T, G) where T[a] = kron(F, G) saves at least three quarters of a batch's work.
         self._factors: list[tuple[np.ndarray, np.ndarray] | None] = []
@@ -123,13 +111,11 @@ class BeliefUpdater:
             if found is not None and 4 * sum(f.shape[0] for f in found) > self.num_states:
                 found = None
             self._factors.append(None if found is None else
-                                 (np.ascontiguousarray(found[0].T, dtype=self.dtype),
-                                  found[1].astype(self.dtype)))
-        self._scratch = [np.empty(0, dtype=self.dtype), np.empty(0, dtype=self.dtype)]
+                                 (np.ascontiguousarray(found[0].T), found[1]))
+        self._scratch = [np.empty(0), np.empty(0)]
         #: Row ``a * Z + z`` is the column ``O[a][:, z]``.
         self._columns = np.ascontiguousarray(
-            np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]),
-            dtype=self.dtype)
+            np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]))
 
     # -- indices ---------------------------------------------------------------------------
 
@@ -152,8 +138,8 @@ class BeliefUpdater:
         return z
 
     def _beliefs(self, beliefs: np.ndarray, ndim: int) -> np.ndarray:
-        """``beliefs`` in this updater's dtype, their shape checked."""
-        beliefs = np.asarray(beliefs, dtype=self.dtype)
+        """``beliefs`` as float64, their shape checked."""
+        beliefs = np.asarray(beliefs, dtype=np.float64)
         if beliefs.ndim != ndim or beliefs.shape[-1] != self.num_states:
             want = "(S,)" if ndim == 1 else "(B, S)"
             raise VigiaError(
@@ -172,7 +158,7 @@ class BeliefUpdater:
     def predict_batch(self, beliefs: np.ndarray, action: int | str,
                       out: np.ndarray | None = None) -> np.ndarray:
         """``beliefs T[a]`` for beliefs ``(B, S)`` and one action: the predicted beliefs, into
-        ``out`` (a ``(B, S)`` array of this updater's dtype) where given, as numpy does."""
+        ``out`` (a float64 ``(B, S)`` array) where given, as numpy does."""
         return self._predict_rows(self._beliefs(beliefs, 2), self._action(action), out)
 
     def _predict_rows(self, beliefs: np.ndarray, a: int, out: np.ndarray | None = None
@@ -185,7 +171,7 @@ class BeliefUpdater:
             B, m, n = beliefs.shape[0], Ft.shape[0], G.shape[0]
             inner = np.matmul(beliefs.reshape(B, m, n), G,
                               out=self._work(0, B * m * n).reshape(B, m, n))
-            out = np.empty(beliefs.shape, dtype=self.dtype) if out is None else out
+            out = np.empty(beliefs.shape) if out is None else out
             np.matmul(Ft, inner, out=out.reshape(B, m, n))
             return out
         if self._sparse:
@@ -201,7 +187,7 @@ class BeliefUpdater:
         memory already in use skips the cost of fresh pages (measured 1.5 to 2 times faster
         at batch 4096)."""
         if self._scratch[slot].size < size:
-            self._scratch[slot] = np.empty(size, dtype=self.dtype)
+            self._scratch[slot] = np.empty(size)
         return self._scratch[slot][:size]
 
     def observation_probabilities(self, belief: np.ndarray, action: int | str) -> np.ndarray:
@@ -258,7 +244,7 @@ class BeliefUpdater:
         if B and (actions.min() < 0 or actions.max() >= A or observations.min() < 0
                   or observations.max() >= Z):
             raise VigiaError(f"actions must lie in 0..{A - 1} and observations in 0..{Z - 1}")
-        out = np.empty((B, self.num_states), dtype=self.dtype)
+        out = np.empty((B, self.num_states))
         failed = np.zeros(B, dtype=bool)
         order = np.argsort(actions, kind="stable")
         bounds = np.r_[0, np.cumsum(np.bincount(actions, minlength=A))]
