@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from vigia.errors import ModelError, ParseError, VigiaError
 from vigia.formats import load_factored, load_model
@@ -239,3 +243,18 @@ def test_dump_reads_back_to_the_same_model():
     assert "transition: NNP : GU : to 0.99 0.01\n" in robot
     assert "reward: * from NNP|HP|RT|PP|WD|LST to !NNP !HP !RT !PP !WD !LST : 20.0\n" in robot
     assert "component: B : lo mid hi\n" in dump_factored(_by_hand())
+
+
+WORDS = ["discount", "actions", "components", "component", "observation-components",
+         "observable", "start", "transition", "observation", "reward", "given", "from", "to",
+         "persist", "arise", "clear", "noisy-or", "leak", "nominal", "!nominal", "uniform", "*",
+         "go", "fix", "A", "B", "!A", "M=x", "A|B", "X", ":", ":", ":", "0.5", "1", "0", "2",
+         "-1", ".5", "x", "y", "values", "cost", "\n"]
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from(WORDS), max_size=40))
+def test_any_text_gives_a_model_or_a_typed_error(words):
+    text = HEAD + " ".join(words)
+    with contextlib.suppress(VigiaError):  # a typed error is fine; anything else fails
+        parse_factored(text, "fuzz.pomdp").compile()
