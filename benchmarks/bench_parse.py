@@ -3,7 +3,8 @@
 For each file: the baseline (read the bytes, decode, split into whitespace tokens: the least any
 reader must do), then ``read_pomdp`` (best of three, wall and CPU seconds, and its ratio to the
 baseline measured in the same process), ``vigia check``'s work (read and consistency check), the
-peak of traced memory while reading (tracemalloc, a separate run), and ``dump_pomdp``. The goal:
+peak of traced memory while reading (tracemalloc, a separate run), ``dump_pomdp``, and reading
+the written text back ("reread"). The goal:
 the whole ``vigia check RockSample_7_8.pomdp`` command (19 MB, 12,545 states) under 3 s; SARSOP
 takes 7.1 s to load the file.
 The machine's two cores are shared: the CPU seconds are the steadier number.
@@ -22,7 +23,7 @@ import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
 
-from vigia.formats.cassandra import dump_pomdp, read_pomdp
+from vigia.formats.cassandra import dump_pomdp, parse_pomdp, read_pomdp
 from vigia.model import consistency_problems
 
 CORPUS = Path(os.environ.get("VIGIA_SHARED", Path(__file__).resolve().parents[2] / "shared"),
@@ -61,7 +62,8 @@ def peak_megabytes(path: Path) -> float:
 
 def main() -> None:
     header = (f"{'file':22s} {'MB':>6s} {'states':>7s} {'base s':>7s} {'read s':>7s} "
-              f"{'ratio':>6s} {'read cpu':>8s} {'check s':>7s} {'peak MB':>8s} {'dump s':>7s}")
+              f"{'ratio':>6s} {'read cpu':>8s} {'check s':>7s} {'peak MB':>8s} {'dump s':>7s} "
+              f"{'reread s':>8s}")
     print(header)
     print("-" * len(header))
     for name in FILES:
@@ -71,9 +73,11 @@ def main() -> None:
         checked, _ = timed(lambda: check(path))  # noqa: B023
         model = read_pomdp(path)
         dump, _ = timed(lambda: dump_pomdp(model), repeat=1)  # noqa: B023
+        text = dump_pomdp(model)
+        reread, _ = timed(lambda: parse_pomdp(text), repeat=1)  # noqa: B023
         print(f"{name:22s} {path.stat().st_size / 1e6:6.2f} {model.num_states:7d} {base:7.3f} "
               f"{read:7.3f} {read / base:6.2f} {read_cpu:8.3f} {checked:7.3f} "
-              f"{peak_megabytes(path):8.1f} {dump:7.3f}")
+              f"{peak_megabytes(path):8.1f} {dump:7.3f} {reread:8.3f}")
     command = [str(Path(sys.executable).with_name("vigia")), "check", str(CORPUS / GOAL_FILE)]
     walls = []
     for _ in range(3):

@@ -21,7 +21,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
-from itertools import repeat
+from itertools import chain, repeat
 from operator import itemgetter
 from pathlib import Path
 
@@ -597,21 +597,28 @@ class _Body:
               lookup: dict[str, dict[str, int]]) -> list[int]:
         """Take the lines among ``candidates`` that are one whole T or O row of plain numbers
         (``T: a : s p1 ... pS``, as the writer puts dense matrices); return their indices."""
-        taken = []
+        found: dict[str, list[tuple[int, int, int, list[str]]]] = {"T": [], "O": []}
+        width = {"T": self.head.num("state"), "O": self.head.num("observation")}
         for i in candidates:
             m = _FAST_ROW.fullmatch(lines[i])
             if m is None:
                 continue
             kind, action, state, numbers = m.groups()
-            table, cols = (self.T, "state") if kind == "T" else (self.O, "observation")
             a = lookup["action"].get(action, _MISSING)
             r = lookup["state"].get(state, _MISSING)
             values = numbers.split()
-            if _MISSING in (a, r) or len(values) != self.head.num(cols):
+            if _MISSING not in (a, r) and len(values) == width[kind]:
+                found[kind].append((i, a, r, values))
+        taken: list[int] = []
+        for kind, table in (("T", self.T), ("O", self.O)):
+            if not found[kind]:
                 continue
-            table.block(a, r, np.arange(len(values)), np.array(list(map(float, values))),
-                        first_line + i, 0)
-            taken.append(i)
+            at, a, r, values = zip(*found[kind], strict=True)
+            n = width[kind]
+            table.block(np.repeat(a, n), np.repeat(r, n), np.tile(np.arange(n), len(at)),
+                        np.array(list(map(float, chain.from_iterable(values)))),
+                        np.repeat(np.array(at) + first_line, n), 0)
+            taken.extend(at)
         return taken
 
     def _parse_generic(self) -> None:
