@@ -174,8 +174,28 @@ def _only_outcome(model: POMDP, action: int) -> Outcome | None:
     return Outcome(model.observations[possible[0]]) if possible.size == 1 else None
 
 
+def check_script(script: Script, model: POMDP) -> None:
+    """Raise :class:`ConfigError` where ``script`` names an action or observation ``model`` lacks,
+    or an observation its action can never make."""
+    for action in script.expect or ():
+        if action not in model.actions:
+            raise ConfigError(f"script {script.name}: expect: "
+                              f"{UnknownNameError('action', action, model.actions)}")
+    for phase, table in script.phases.items():
+        for action, outcome in table.items():
+            where = f"script {script.name}: phases.{phase}.{action}"
+            if action not in model.actions:
+                raise ConfigError(f"{where}: {UnknownNameError('action', action, model.actions)}")
+            z = _observation(model, outcome.observation, where)
+            a = model.action_index(action)
+            if not np.asarray(model.O[a][:, [z]].sum()) > 0:
+                raise ConfigError(f"{where}: {action} can never observe {model.observations[z]} "
+                                  f"in {model.source}")
+
+
 def replay(script: Script, model: POMDP, decisor: Decisor) -> list[Step]:
     """Run ``script`` on ``model``: the decisor acts from the exact belief, the script answers."""
+    check_script(script, model)
     updater = BeliefUpdater(model)
     belief = model.start.copy()
     phase = script.first_phase
