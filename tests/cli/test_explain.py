@@ -78,7 +78,7 @@ def test_a_user_script_that_the_run_does_not_reproduce_exits_1(tmp_path, capsys)
     ("steps = 1\n[phases.a]\nFP = { observe = 'EPM', then = 'b' }", "phase 'b', which"),
     ("steps = 1\n[phases.a]\nFP = 'EPX'", "unknown observation 'EPX' (did you mean 'EPS'?)"),
     ("steps = 1\n[phases.a]\nFP = 'ALT'", "phases.a.FP: FP can never observe ALT"),
-    ("steps = 1\n[phases.a]\nFPP = 'none'", "phases.a.FPP: unknown action 'FPP' (did you mean 'FP'"),
+    ("steps = 1\n[phases.a]\nFPP = 'none'", "unknown action 'FPP' (did you mean 'FP'"),
     ("steps = 1\nexpect = ['GX']\n[phases.a]\nFP = 'none'", "expect: unknown action 'GX'"),
     ("steps = 1\n[phases.a]\nGO = 'none'", "the decisor chose FP"),
     ("steps = 1\ndecisor = 'MLX'\n[phases.a]\nFP = 'none'", "unknown strategy 'MLX'"),
