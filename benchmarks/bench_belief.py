@@ -43,6 +43,17 @@ def per_call(fn: Callable[[], object], number: int, repeat: int) -> list[float]:
     return found
 
 
+def interleaved(fns: dict[str, tuple[Callable[[], object], int]], repeat: int
+                ) -> dict[str, list[float]]:
+    """Seconds per call of each ``(fn, number)``, the functions taking turns, so that a load
+    that comes and goes weighs on all of them alike."""
+    found: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(repeat):
+        for name, (fn, number) in fns.items():
+            found[name] += per_call(fn, number, 1)
+    return found
+
+
 def occurring_batch(model: POMDP, size: int, steps: int, seed: int
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Beliefs, actions and observations after ``steps`` steps of MLS episodes."""
@@ -103,24 +114,32 @@ def main() -> None:
     print(f"occurring batch: actions {mix}, {len(set(zip(actions, observations, strict=True)))} "
           "(action, observation) pairs")
     print()
-    print(f"{'belief update':34s} {'median':>12s} {'rate':>14s} {'vs numpy':>9s} {'goal':>6s}")
-    single = statistics.median(per_call(lambda: updater.update(b, a, z), 2000, 25))
-    single_base = statistics.median(per_call(lambda: baseline(b, a, z), 2000, 25))
-    print(f"{'single (Python call included)':34s} {single * 1e6:9.2f} us "
-          f"{1 / single:10,.0f} /s {single_base / single:8.2f}x "
-          f"{'met' if single * 1e6 <= SINGLE_GOAL_US else 'MISSED':>6s}")
-    loop = statistics.median(per_call(
-        lambda: [baseline(*row) for row in zip(beliefs[:512], actions[:512],
-                                               observations[:512], strict=True)], 1, 5)) / 512
-    for label, acts, obs in (("batch 4096, occurring mix", actions, observations),
-                             ("batch 4096, all FP", fp_only, fp_obs)):
-        t = statistics.median(per_call(lambda a=acts, o=obs: updater.update_batch(beliefs, a, o),
-                                       20, 7)) / BATCH
-        print(f"{label:34s} {t * 1e6:9.3f} us {1 / t:10,.0f} /s {loop / t:8.1f}x "
-              f"{'met' if 1 / t >= BATCH_GOAL else 'MISSED':>6s}")
-    print(f"{'numpy baseline, one belief a time':34s} {loop * 1e6:9.3f} us {1 / loop:10,.0f} /s "
-          f"{1.0:8.1f}x")
-
+    per = {"single": 1, "numpy single": 1, "mix": BATCH, "FP": BATCH, "numpy loop": 256}
+    times = interleaved({
+        "single": (lambda: updater.update(b, a, z), 2000),
+        "numpy single": (lambda: baseline(b, a, z), 2000),
+        "mix": (lambda: updater.update_batch(beliefs, actions, observations), 10),
+        "FP": (lambda: updater.update_batch(beliefs, fp_only, fp_obs), 10),
+        "numpy loop": (lambda: [baseline(*row) for row in zip(
+            beliefs[:256], actions[:256], observations[:256], strict=True)], 2),
+    }, repeat=15)
+    median = {k: statistics.median(v) / per[k] for k, v in times.items()}
+    best = {k: min(v) / per[k] for k, v in times.items()}
+    print(f"{'belief update (per belief)':34s} {'median':>10s} {'best':>10s} {'rate':>13s} "
+          f"{'vs numpy':>9s} {'goal':>6s}")
+    rows = (("single (Python call included)", "single", "numpy single"),
+            ("numpy: b @ T[a] * O[a][:, z], norm.", "numpy single", "numpy single"),
+            ("batch 4096, occurring mix", "mix", "numpy loop"),
+            ("batch 4096, all FP", "FP", "numpy loop"),
+            ("numpy, one belief at a time", "numpy loop", "numpy loop"))
+    for label, key, base in rows:
+        goal = ""
+        if key == "single":
+            goal = "met" if median[key] * 1e6 <= SINGLE_GOAL_US else "MISSED"
+        elif key in ("mix", "FP"):
+            goal = "met" if 1 / median[key] >= BATCH_GOAL else "MISSED"
+        print(f"{label:34s} {median[key] * 1e6:7.3f} us {best[key] * 1e6:7.3f} us "
+              f"{1 / median[key]:10,.0f}/s {median[base] / median[key]:8.2f}x {goal:>6s}")
     print()
     mdp = value_iteration(model)
     many = np.concatenate([beliefs, beliefs, beliefs])[:10_000]

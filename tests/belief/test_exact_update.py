@@ -176,3 +176,6 @@ def test_kronecker_batches_equal_plain_products():
     np.testing.assert_allclose(updater.update_batch(beliefs, actions, obs), expected,
                                rtol=1e-12)
     np.testing.assert_allclose(updater.predict_batch(beliefs, 1), beliefs @ T[1], rtol=1e-12)
+    for b, a, z, want in zip(beliefs[:5], actions, obs, expected, strict=False):
+        np.testing.assert_allclose(updater.update(b, int(a), int(z)), want, rtol=1e-12)
+        np.testing.assert_allclose(updater.predict(b, int(a)), b @ T[a], rtol=1e-12)

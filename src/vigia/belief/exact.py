@@ -151,8 +151,13 @@ class BeliefUpdater:
 
     def predict(self, belief: np.ndarray, action: int | str) -> np.ndarray:
         """``b T[a]``: the distribution of the next state before the observation."""
-        a = self._action(action)
-        belief = self._beliefs(belief, 1)
+        return self._predict_one(self._beliefs(belief, 1), self._action(action))
+
+    def _predict_one(self, belief: np.ndarray, a: int) -> np.ndarray:
+        factors = self._factors[a]
+        if factors is not None:  # kron(F, G): two small products beat one large
+            Ft, G = factors
+            return (Ft @ (belief.reshape(Ft.shape[0], G.shape[0]) @ G)).ravel()
         return self._transition[a] @ belief if self._sparse else belief @ self._transition[a]
 
     def predict_batch(self, beliefs: np.ndarray, action: int | str,
@@ -203,7 +208,7 @@ class BeliefUpdater:
         ``observation`` (eq. 6); a new array."""
         a, z = self._action(action), self._observation(observation)
         belief = self._beliefs(belief, 1)
-        u = self._transition[a] @ belief if self._sparse else belief @ self._transition[a]
+        u = self._predict_one(belief, a)
         u *= self._columns[a * self.num_observations + z]
         total = u.sum()
         if total > 0.0:
