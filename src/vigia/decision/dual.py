@@ -26,16 +26,19 @@ from vigia.model import POMDP
 EntropyOf = Literal["state", "action"]
 
 
+def _plogp(p: np.ndarray) -> np.ndarray:
+    """``p log p`` entrywise, 0 where ``p`` is 0."""
+    return p * np.log(p, out=np.zeros_like(p), where=p > 0.0)
+
+
 def _negative_plogp(p: np.ndarray) -> np.ndarray:
-    """``-sum p log p`` over the last axis, for unnormalized rows too (0 log 0 = 0)."""
-    logs = np.log(p, out=np.zeros_like(p), where=p > 0.0)
-    return -np.einsum("...i,...i->...", p, logs) + 0.0  # + 0.0: no -0.0 in the reasons
+    """``-sum p log p`` over the last axis, for unnormalized rows too."""
+    return 0.0 - _plogp(p).sum(axis=-1)  # 0.0 - x: no -0.0 in the reasons
 
 
 def _grouped_negative_plogp(p: np.ndarray, starts: np.ndarray) -> np.ndarray:
     """``-sum p log p`` over each group of columns of ``p`` (B, C); groups begin at ``starts``."""
-    logs = np.log(p, out=np.zeros_like(p), where=p > 0.0)
-    return -np.add.reduceat(p * logs, starts, axis=1)
+    return -np.add.reduceat(_plogp(p), starts, axis=1)
 
 
 def _side_by_side(blocks: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -97,7 +100,7 @@ class DualMode(Decisor):
         if self.entropy_of == "action":
             joint = _grouped_negative_plogp(beliefs @ self._joint, self._joint_starts)
         else:
-            predicted = np.empty_like(beliefs)
+            predicted = np.empty(beliefs.shape)
             joint = np.stack([_negative_plogp(self._updater.predict_batch(beliefs, a, predicted))
                               for a in range(self.model.num_actions)], axis=1)
             joint += beliefs @ self._joint
