@@ -93,7 +93,8 @@ class Dynamics:
         self.sparse = nnz < SPARSE_DENSITY * S * S * model.num_actions
         if self.sparse:
             self.T = [sp.csr_array(m) for m in model.T]
-            self.T_transposed = [sp.csr_array(m.T) for m in self.T]
+            #: ``T(s' | s, a)`` with rows ``(a, s')``: one product predicts every action.
+            self.T_stacked = sp.csr_array(sp.vstack([m.T for m in self.T], format="csr"))
         else:
             self.T_dense = np.stack([model.dense_T(a) for a in range(model.num_actions)])
             self.T = list(self.T_dense)
@@ -110,7 +111,7 @@ class Dynamics:
         """The states reachable from ``belief`` in one step ``(K,)``, and the successors there:
         ``J[a, z, k] = P(s'_k, z | belief, a)``, shape ``(A, Z, K)``, unnormalized."""
         if self.sparse:
-            predicted = np.stack([t @ belief for t in self.T_transposed])
+            predicted = (self.T_stacked @ belief).reshape(self.num_actions, -1)
         else:
             support = np.flatnonzero(belief)
             predicted = np.einsum("s,ast->at", belief[support], self.T_dense[:, support, :])
