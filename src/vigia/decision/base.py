@@ -13,14 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: Scores within this relative distance of the best count as tied (rounding noise of a batch
-#: matrix product against a single one must not change a choice).
+#: Scores within ``TIE_TOLERANCE * (1 + |best|)`` of the best count as tied (rounding noise
+#: of a batch matrix product against a single one must not change a choice).
 TIE_TOLERANCE = 1e-9
 
 
 def first_best(scores: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Index of the highest score along ``axis``; ties (within :data:`TIE_TOLERANCE`, relative)
-    go to the lowest index, so every decisor breaks ties the same, deterministic way."""
+    """Index of the highest score along ``axis``; ties (see :data:`TIE_TOLERANCE`) go to the
+    lowest index, so every decisor breaks ties the same, deterministic way."""
     best = scores.max(axis=axis, keepdims=True)
     return np.argmax(scores >= best - TIE_TOLERANCE * (1.0 + np.abs(best)), axis=axis)
 
