@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from vigia.bench.runner import run_scenario
 from vigia.bench.scenario import load_scenario
 from vigia.model.robot import robot_model
@@ -10,8 +12,9 @@ from vigia.ros import BagRecorder, read_bag, replay
 
 def test_the_blocked_corridor_replays_from_its_bag(tmp_path):
     model = robot_model()
-    live = run_scenario(load_scenario("blocked-corridor"), model, seed=0,
-                        sinks=[BagRecorder(tmp_path / "bench")]).result
+    # the first 70 s hold the blockage, GO and NP, and keep the test short
+    scenario = dataclasses.replace(load_scenario("blocked-corridor"), time_limit=70.0)
+    live = run_scenario(scenario, model, seed=0, sinks=[BagRecorder(tmp_path / "bench")]).result
     assert [a for a in dict.fromkeys(live.actions) if a != "FP"] == ["GO", "NP"]
     again, _ = replay(read_bag(tmp_path / "bench"), model)
     fields = ("action", "ended_by", "outcome", "observation", "next_action", "reason")
