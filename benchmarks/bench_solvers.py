@@ -9,6 +9,10 @@ least SARSOP's minus the two standard errors combined.
 
     .venv/bin/python benchmarks/bench_solvers.py                 # 60 s each, HSVI2
     .venv/bin/python benchmarks/bench_solvers.py --time-limit 20 --solvers hsvi,perseus
+    .venv/bin/python benchmarks/bench_solvers.py --kernel   # the sawtooth: numba vs numpy
+
+``--kernel`` times the upper bound's inner loop, the sawtooth over belief points, compiled with
+numba against the same formula in vectorized numpy, on hallway2's successors of sampled beliefs.
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ from vigia.decision.alpha import AlphaVectorPolicy
 from vigia.formats.cassandra import read_pomdp
 from vigia.sim.events import CommonDraws
 from vigia.sim.simulator import Simulator, Start
+from vigia.solvers import pointbased
+from vigia.solvers.mdp import value_iteration
 from vigia.solvers.pointbased import SOLVERS, solve
 
 CORPUS = Path(__file__).resolve().parents[1].parent / "shared" / "pomdp"
@@ -54,6 +60,47 @@ def parse_sim(text: str) -> tuple[float, float] | None:
     return float(mean), float(se)
 
 
+def numpy_sawtooth(upper: pointbased.UpperBound, queries: np.ndarray) -> np.ndarray:
+    """The sawtooth of :class:`~vigia.solvers.pointbased.UpperBound`, vectorized in numpy."""
+    n = upper.nnz
+    ratios = np.minimum.reduceat(queries[:, upper._index[:n]] * upper._value_inv[:n],
+                                 upper._ptr[:upper.size], axis=1)
+    drop = np.minimum(0.0, (upper._coef[:upper.size] * ratios).min(axis=1))
+    return queries @ upper.corner + drop
+
+
+def kernel_table(corpus: Path, seed: int) -> None:
+    model = read_pomdp(corpus / "hallway2.pomdp")
+    dyn = pointbased.Dynamics(model)
+    mdp = value_iteration(model)
+    upper = pointbased.UpperBound(pointbased.informed_upper_bound(dyn, mdp.Q + mdp.error_bound,
+                                                                  5.0))
+    beliefs = pointbased.sample_beliefs(dyn, model.start, np.random.default_rng(seed), 1500,
+                                        np.inf)
+    run = pointbased._Backups(dyn, pointbased.blind_lower_bound(dyn, 5.0), upper)
+    for b in beliefs[:1000]:  # points with backed-up values, as a solver run makes them
+        run.backup(run.expand(b))
+    queries = []
+    for b in beliefs[1000:1100]:
+        reach, joint = dyn.successors(b)
+        q = np.zeros((joint.shape[0] * joint.shape[1], model.num_states))
+        q[:, reach] = joint.reshape(len(q), -1)
+        queries.append(q[q.any(axis=1)])
+    timings = {}
+    for name, fn in (("numba", upper.values), ("numpy", lambda q: numpy_sawtooth(upper, q))):
+        fn(queries[0])
+        began = time.perf_counter()
+        found = [fn(q) for q in queries]
+        timings[name] = (time.perf_counter() - began) / len(queries)
+        assert all(np.allclose(a, b) for a, b in zip(found, [upper.values(q) for q in queries],
+                                                        strict=True))
+    print(f"sawtooth on hallway2: {len(upper)} points, {len(queries)} calls of "
+          f"{np.mean([len(q) for q in queries]):.0f} successors each")
+    for name, seconds in timings.items():
+        print(f"  {name}: {seconds * 1e3:8.3f} ms per call  "
+              f"(x{timings['numpy'] / seconds:.1f} against numpy)")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--time-limit", type=float, default=60.0)
@@ -64,7 +111,11 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--corpus", type=Path, default=CORPUS)
+    parser.add_argument("--kernel", action="store_true", help="time the sawtooth kernel only")
     args = parser.parse_args()
+    if args.kernel:
+        kernel_table(args.corpus, args.seed)
+        return 0
     sarsop = sarsop_figures(args.corpus)
     rows = []
     jobs = [(m, s) for m in args.models.split(",") for s in args.solvers.split(",")]
@@ -76,7 +127,8 @@ def main() -> int:
 
         def show(now, bar=bar) -> None:
             bar.n = min(round(now.seconds), bar.total)
-            bar.set_postfix_str(f"[{now.lower:.4g}, {now.upper:.4g}]")
+            bar.set_postfix_str(f"[{now.lower:.4g}, {now.upper:.4g}]", refresh=False)
+            bar.update(0)
 
         found = solve(model, solver=solver, time_limit=args.time_limit,
                       rng=np.random.default_rng(args.seed), progress=show)

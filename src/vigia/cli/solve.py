@@ -41,14 +41,15 @@ def run(args: argparse.Namespace) -> int:
     if not args.precision > 0:
         raise ConfigError(f"--precision must be positive, got {args.precision}")
     model = load_model(args.model)
-    bar = tqdm(total=round(args.time_limit, 1), unit="s", file=sys.stderr, leave=False,
-               desc=f"{args.solver} {Path(model.source).name}",
-               bar_format="{desc}: {n:.1f}/{total} s |{bar}| {postfix}")
+    name = f"{args.solver} {Path(model.source).name}"
+    bar = tqdm(total=round(args.time_limit, 1), file=sys.stderr, leave=False, desc=name,
+               bar_format="{desc} |{bar}| {n:.1f}/{total} s")
 
     def show(now: Bounds) -> None:
         bar.n = min(round(now.seconds, 1), bar.total)
-        bar.set_postfix_str(f"lower {now.lower:.6g} upper {now.upper:.6g} "
-                            f"({now.vectors} vectors, {now.points} points)")
+        bar.set_description_str(f"{name}: lower {now.lower:.6g} upper {now.upper:.6g} "
+                                f"({now.vectors} vectors, {now.points} points)", refresh=False)
+        bar.update(0)  # redraws at most every tqdm.mininterval
 
     try:
         found = solve(model, solver=args.solver, time_limit=args.time_limit,

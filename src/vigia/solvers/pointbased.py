@@ -2,9 +2,10 @@
 
 :func:`solve` brackets the optimal value of the start belief between a lower bound, a set of alpha
 vectors (the policy it returns), and an upper bound, a sawtooth over belief points. It is anytime:
-stop it at any moment (``time_limit``) and both bounds are valid. Why HSVI2 and not PBVI/Perseus:
-it searches from the start belief only where the gap between the bounds matters, and the upper
-bound tells it when to stop; ``benchmarks/bench_solvers.py`` measures both (docs/solvers.md).
+stop it at any moment (``time_limit``) and both bounds are valid. Why HSVI2 and not PBVI/Perseus
+(also here, as ``perseus``): it searches from the start belief only where the gap between the
+bounds matters, and the upper bound tells it when to stop; ``benchmarks/bench_solvers.py``
+measures both (docs/solvers.md).
 
 The bounds start from a blind policy (lower: one vector per action, the value of repeating that
 action forever) and from the fast informed bound (upper, iterated from the COMDP's Q values). A
