@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -17,12 +18,13 @@ if TYPE_CHECKING:
 def expected_rewards(model: POMDP) -> np.ndarray:
     """``R[a, s] = sum_{s', z} T(s'|s,a) O(z|a,s') R(a,s,s',z)`` with last-entry-wins semantics.
 
-    Entries that do not depend on ``s'`` or ``z`` are resolved in bulk; the others are applied per
-    group of states that share the same entries, so the cost stays proportional to what the file
-    states, not to ``S * S * Z``.
+    Entries that do not depend on ``s'`` or ``z`` are resolved in bulk. For a state that also has
+    entries naming ``s'`` or ``z`` after its last such bulk entry, those entries are walked from
+    the last one back, each adding its value on the part of the (s', z) mass that no later entry
+    covers; so the cost follows the number of entries, not ``S * S * Z``.
     """
     rules = model.rewards
-    S, A, Z = model.num_states, model.num_actions, model.num_observations
+    S, A = model.num_states, model.num_actions
     R = np.zeros((A, S))
     for a in range(A):
         pos = np.flatnonzero((rules.action == a) | (rules.action == WILDCARD))
@@ -40,34 +42,69 @@ def expected_rewards(model: POMDP) -> np.ndarray:
         if wild.size:
             last = np.maximum(last, wild[-1])
         base = np.where(last >= 0, val[np.maximum(last, 0)], 0.0)
-        R[a] = base
+        T = model.T[a]
+        O = model.O[a].toarray() if sp.issparse(model.O[a]) else model.O[a]
+        o_mass = O.sum(axis=1)
+        R[a] = base * np.asarray(T @ o_mass).ravel()
         detail = np.flatnonzero(~flat)
         if detail.size == 0:
             continue
-        # Group states by (last flat entry, detailed entries that come after it).
-        groups: dict[tuple[int, tuple[int, ...]], list[int]] = defaultdict(list)
-        wild_detail = detail[st[detail] == WILDCARD]
         per_state: dict[int, list[int]] = defaultdict(list)
-        for j in detail[st[detail] != WILDCARD]:
-            per_state[int(st[j])].append(int(j))
+        for j in detail[st[detail] != WILDCARD].tolist():
+            per_state[int(st[j])].append(j)
+        wild_detail = detail[st[detail] == WILDCARD].tolist()
         touched = set(per_state)
-        if wild_detail.size:
-            candidates = np.flatnonzero(last < wild_detail[-1]).tolist()
-            touched.update(candidates)
+        if wild_detail:
+            touched.update(np.flatnonzero(last < wild_detail[-1]).tolist())
         for s in touched:
-            after = sorted(
-                [int(j) for j in wild_detail if j > last[s]]
-                + [j for j in per_state.get(s, ()) if j > last[s]]
-            )
+            after = sorted([j for j in wild_detail if j > last[s]]
+                           + [j for j in per_state.get(s, ()) if j > last[s]])
             if after:
-                groups[(int(last[s]), tuple(after))].append(s)
-        Oa = model.O[a].toarray() if sp.issparse(model.O[a]) else model.O[a]
-        for (_, after), states in groups.items():
-            f = np.full((S, Z), base[states[0]])
-            for j in after:
-                rows = slice(None) if nxt[j] == WILDCARD else int(nxt[j])
-                cols = slice(None) if obs[j] == WILDCARD else int(obs[j])
-                f[rows, cols] = val[j]
-            g = (Oa * f).sum(axis=1)
-            R[a, states] = model.T[a][states] @ g
+                idx, prob = _row(T, s)
+                R[a, s] += _overrides(after[::-1], nxt, obs, val, float(base[s]), idx, prob,
+                                      O, o_mass)
     return R
+
+
+def _row(T: np.ndarray | sp.csr_array, s: int) -> tuple[np.ndarray, np.ndarray]:
+    """The next states ``T[s]`` reaches and their probabilities."""
+    if sp.issparse(T):
+        lo, hi = T.indptr[s], T.indptr[s + 1]
+        return T.indices[lo:hi], T.data[lo:hi]
+    idx = np.flatnonzero(T[s])
+    return idx, T[s, idx]
+
+
+def _overrides(latest_first: list[int], nxt: np.ndarray, obs: np.ndarray, val: np.ndarray,
+               base: float, idx: np.ndarray, prob: np.ndarray, O: np.ndarray,
+               o_mass: np.ndarray) -> float:
+    """``sum_j (v_j - base) * m_j``: ``m_j`` the (s', z) mass of entry ``j`` that no later entry
+    covers (entries given latest first), for one state whose next states are ``idx``."""
+    t: Callable[[int, float], float] = dict(zip(idx.tolist(), prob.tolist(), strict=True)).get
+    rows: set[int] = set()       # s' whose every z is covered
+    cols: set[int] = set()       # z covered for every s'
+    cells: set[tuple[int, int]] = set()
+    total = 0.0
+    for j in latest_first:
+        s2, z, v = int(nxt[j]), int(obs[j]), float(val[j])
+        if s2 != WILDCARD and z != WILDCARD:
+            if s2 in rows or z in cols or (s2, z) in cells:
+                continue
+            cells.add((s2, z))
+            mass = t(s2, 0.0) * O[s2, z]
+        elif s2 != WILDCARD:
+            if s2 in rows:
+                continue
+            covered = sum(O[s2, c] for c in cols) + sum(
+                O[r, c] for r, c in cells if r == s2 and c not in cols)
+            rows.add(s2)
+            mass = t(s2, 0.0) * (o_mass[s2] - covered)
+        else:
+            if z in cols:
+                continue
+            covered = sum(t(r, 0.0) * O[r, z] for r in rows) + sum(
+                t(r, 0.0) * O[r, c] for r, c in cells if c == z and r not in rows)
+            cols.add(z)
+            mass = float(prob @ O[idx, z]) - covered
+        total += (v - base) * mass
+    return total
