@@ -4,7 +4,7 @@ from scipy.special import xlogy
 
 from vigia.belief import BeliefUpdater
 from vigia.decision import STRATEGIES, DualMode, make_decisor
-from vigia.errors import ConfigError, UnknownNameError
+from vigia.errors import ConfigError, UnknownNameError, VigiaError
 from vigia.model import POMDP, RewardRules
 from vigia.solvers.mdp import value_iteration
 
@@ -184,3 +184,20 @@ def test_policy_acts_by_its_alpha_vectors():
     assert policy.name == "POLICY"
     assert policy.decide(np.array([0.9, 0.1])).action == OPEN_RIGHT
     assert policy.decide_batch(np.array([[0.9, 0.1], [0.2, 0.8]])).tolist() == [2, 1]
+
+
+@pytest.mark.parametrize("name", ["MLS", "AV", "QMDP", "D-MLS", "A-AV"])
+def test_beliefs_of_the_wrong_shape_are_refused(name):
+    decisor = make_decisor(name, tiger(), threshold=0.5 if "-" in name else None)
+    with pytest.raises(VigiaError, match=r"shape \(3,\), expected \(S,\) with S=2"):
+        decisor.decide(np.ones(3) / 3)
+    with pytest.raises(VigiaError, match=r"shape \(2,\), expected \(B, S\)"):
+        decisor.decide_batch(np.array([0.5, 0.5]))
+
+
+def test_omniscient_checks_the_true_state():
+    omni = make_decisor("OMNI", tiger())
+    with pytest.raises(VigiaError, match=r"true states must lie in 0\.\.1"):
+        omni.decide(np.array([0.5, 0.5]), true_state=2)
+    with pytest.raises(VigiaError, match="true states"):
+        omni.decide_batch(np.full((2, 2), 0.5), np.array([0, -1]))

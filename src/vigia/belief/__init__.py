@@ -4,7 +4,16 @@ from vigia.belief.exact import (
     BeliefUpdater,
     ImpossibleObservationWarning,
     OnImpossible,
+    as_beliefs,
     describe_belief,
+    kronecker_factors,
 )
 
-__all__ = ["BeliefUpdater", "ImpossibleObservationWarning", "OnImpossible", "describe_belief"]
+__all__ = [
+    "BeliefUpdater",
+    "ImpossibleObservationWarning",
+    "OnImpossible",
+    "as_beliefs",
+    "describe_belief",
+    "kronecker_factors",
+]

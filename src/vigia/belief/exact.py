@@ -39,6 +39,16 @@ def describe_belief(model: POMDP, belief: np.ndarray, top: int = 3) -> str:
     return ", ".join(f"{model.states[s]} {belief[s]:.3g}" for s in order if belief[s] > 0)
 
 
+def as_beliefs(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
+    """``beliefs`` as a float64 array of shape ``(S,)`` (``ndim`` 1) or ``(B, S)`` (2), or a
+    :class:`~vigia.errors.VigiaError` saying what shape came instead."""
+    beliefs = np.asarray(beliefs, dtype=np.float64)
+    if beliefs.ndim != ndim or beliefs.shape[-1] != num_states:
+        want = "(S,)" if ndim == 1 else "(B, S)"
+        raise VigiaError(f"belief has shape {beliefs.shape}, expected {want} with S={num_states}")
+    return beliefs
+
+
 def kronecker_factors(T: np.ndarray, tol: float = 1e-13) -> tuple[np.ndarray, np.ndarray] | None:
     """``(F, G)`` with ``kron(F, G) == T`` within ``tol`` entrywise, ``F`` as small as the
     fewest multiply-adds allow, or None where ``T`` is no such product.
@@ -138,14 +148,7 @@ class BeliefUpdater:
         return z
 
     def _beliefs(self, beliefs: np.ndarray, ndim: int) -> np.ndarray:
-        """``beliefs`` as float64, their shape checked."""
-        beliefs = np.asarray(beliefs, dtype=np.float64)
-        if beliefs.ndim != ndim or beliefs.shape[-1] != self.num_states:
-            want = "(S,)" if ndim == 1 else "(B, S)"
-            raise VigiaError(
-                f"belief has shape {beliefs.shape}, expected {want} with S={self.num_states}"
-            )
-        return beliefs
+        return as_beliefs(beliefs, self.num_states, ndim)
 
     # -- one belief ------------------------------------------------------------------------
 

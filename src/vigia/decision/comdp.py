@@ -13,8 +13,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from vigia.belief import as_beliefs
 from vigia.decision.base import Decision, Decisor, first_best
-from vigia.errors import ConfigError
+from vigia.errors import ConfigError, VigiaError
 from vigia.model import POMDP
 
 if TYPE_CHECKING:
@@ -41,9 +42,17 @@ class Omniscient(Decisor):
         return ConfigError("OMNI sees the true state, which only a simulator knows: pass "
                            "true_state (or use another strategy on a robot)")
 
-    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
-        if true_state is None:
+    def _states(self, true_states: np.ndarray | int | None) -> np.ndarray:
+        if true_states is None:
             raise self._missing()
+        states = np.asarray(true_states, dtype=np.int64)
+        S = self.model.num_states
+        if states.size and (states.min() < 0 or states.max() >= S):
+            raise VigiaError(f"true states must lie in 0..{S - 1}, got {true_states!r}")
+        return states
+
+    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+        true_state = int(self._states(true_state))
         a = int(self.policy[true_state])
         return Decision(a, self.name,
                         f"true state {self.model.states[true_state]}: COMDP policy "
@@ -52,9 +61,7 @@ class Omniscient(Decisor):
 
     def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
                      ) -> np.ndarray:
-        if true_states is None:
-            raise self._missing()
-        return self.policy[np.asarray(true_states, dtype=np.int64)]
+        return self.policy[self._states(true_states)]
 
 
 class MostLikelyState(Decisor):
@@ -66,6 +73,7 @@ class MostLikelyState(Decisor):
         self.model, self.policy = model, mdp.policy
 
     def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+        belief = as_beliefs(belief, self.model.num_states, 1)
         s = int(first_best(belief))
         a = int(self.policy[s])
         state = self.model.states[s]
@@ -76,7 +84,7 @@ class MostLikelyState(Decisor):
 
     def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
                      ) -> np.ndarray:
-        return self.policy[first_best(beliefs, axis=1)]
+        return self.policy[first_best(as_beliefs(beliefs, self.model.num_states, 2), axis=1)]
 
 
 class BeliefWeightedScore(Decisor):
@@ -88,7 +96,7 @@ class BeliefWeightedScore(Decisor):
         self.weights = np.ascontiguousarray(weights, dtype=np.float64)
 
     def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
-        scores = belief @ self.weights
+        scores = as_beliefs(belief, self.model.num_states, 1) @ self.weights
         a = int(first_best(scores))
         return Decision(a, self.name,
                         f"highest {self.label} {scores[a]:.4g} for {self.model.actions[a]}",
@@ -97,7 +105,7 @@ class BeliefWeightedScore(Decisor):
 
     def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
                      ) -> np.ndarray:
-        return first_best(beliefs @ self.weights, axis=1)
+        return first_best(as_beliefs(beliefs, self.model.num_states, 2) @ self.weights, axis=1)
 
 
 def action_voting(model: POMDP, mdp: MDPSolution) -> BeliefWeightedScore:

@@ -17,7 +17,7 @@ from typing import Literal
 
 import numpy as np
 
-from vigia.belief import BeliefUpdater
+from vigia.belief import BeliefUpdater, as_beliefs
 from vigia.decision.base import Decision, Decisor, first_best
 from vigia.decision.comdp import policy_votes
 from vigia.errors import ConfigError
@@ -110,6 +110,7 @@ class DualMode(Decisor):
         return np.maximum(found / self._scale, 0.0)
 
     def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+        belief = as_beliefs(belief, self.model.num_states, 1)
         h = float(self.entropy(belief))
         if h <= self.threshold:
             inner = self.base.decide(belief, true_state)
@@ -129,6 +130,7 @@ class DualMode(Decisor):
 
     def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
                      ) -> np.ndarray:
+        beliefs = as_beliefs(beliefs, self.model.num_states, 2)
         certain = self.entropy(beliefs) <= self.threshold
         actions = np.empty(beliefs.shape[0], dtype=np.int64)
         if certain.any():
