@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import partial
-from itertools import chain, repeat
+from itertools import chain, pairwise, repeat
 from operator import itemgetter
 from pathlib import Path
 
@@ -800,9 +800,19 @@ def _matrix_text(letter: str, action: str, m: Matrix, rows: tuple[str, ...],
     coo = sp.coo_array(m)
     keep = coo.data != 0
     if 3 * np.count_nonzero(keep) > m.shape[0] * m.shape[1]:
-        dense = m.toarray() if sp.issparse(m) else m
         return "".join(f"{letter}: {action} : {name} {_numbers_text(row)}\n"
-                       for name, row in zip(rows, dense, strict=True))
+                       for name, row in zip(rows, _dense_rows(m), strict=True))
     return "".join(f"{letter}: {action} : {rows[r]} : {cols[c]} {v!r}\n" for r, c, v in
                    zip(coo.row[keep].tolist(), coo.col[keep].tolist(),
                        coo.data[keep].tolist(), strict=True))
+
+
+def _dense_rows(m: Matrix) -> Iterator[np.ndarray]:
+    """The rows of ``m`` as dense vectors, one at a time (a sparse ``m`` is never made dense)."""
+    if not sp.issparse(m):
+        yield from m
+        return
+    for lo, hi in pairwise(m.indptr.tolist()):
+        row = np.zeros(m.shape[1])
+        row[m.indices[lo:hi]] = m.data[lo:hi]
+        yield row
