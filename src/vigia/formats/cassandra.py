@@ -10,8 +10,10 @@ pomdp-solve accepts them), others are a :class:`~vigia.errors.ModelError`; bad s
 How: the preamble (everything before the first ``T``, ``O`` or ``R``) is parsed token by token. In
 the body, each line that is one whole ``T``/``O``/``R`` entry with known names and plain numbers
 (nearly every line of a large file) is matched by one regular expression per chunk of lines and
-converted in bulk; every other line goes through the token parser, which has the last word on
-errors. Each entry keeps its place (line, statement within the line), so order is exact.
+converted in bulk, and so is each line that is one whole T or O row; every other line goes through
+the token parser, which has the last word on errors. Each entry keeps its place (line, statement
+within the line), so the order is exact; a fast line inside a statement of the token parser reads
+to it as the ``T``, ``O`` or ``R`` it starts with, which ends that statement as it would anyway.
 """
 
 from __future__ import annotations
