@@ -118,8 +118,8 @@ class GoOpening(Behavior):
 
 
 class NewPath(Behavior):
-    """NP: mark what the robot met ahead on its path as blocked and plan around it; ALT if a
-    route exists (the old plan is kept when none does)."""
+    """NP: mark what the robot met as blocked (the stretch of path just ahead, and what the
+    lidar sees near it) and plan around it; ALT if a route exists (else the old plan stays)."""
 
     action = "NP"
 
@@ -129,6 +129,7 @@ class NewPath(Behavior):
         nav, spec = self.world.nav, self.spec
         ahead = self.world.point_ahead(spec.block_ahead + spec.block_radius)
         nav.planner.mark_blocked(*ahead, spec.block_radius)
+        self.world.mark_seen(spec.block_ahead + 2 * spec.block_radius)
         old = nav.path, nav.route
         if nav.replan():
             return self.finish(f"new route of {nav.to_go():.1f} m around ({ahead[0]:.1f}, "

@@ -3,10 +3,10 @@
 Like Nav2's controller server with its collision monitor: it follows a lookahead point on the
 path; among the headings it could take it picks the one nearest that point with room ahead (a
 vector-field-histogram choice); the forward speed falls with the room left straight ahead and is
-zero inside ``stop_distance``. When nothing ahead has room and the robot is at the obstacle, it
-*hunts*: it turns to the freest heading all round, drives ``hunt_distance`` that way, and tries
-the path again, so a blocked corridor makes it wander to and fro in front of the blockage. An
-obstacle the lidar cannot see it drives into.
+zero inside ``stop_distance``. When it has not got anywhere for ``stall_time`` seconds (stopped
+at an obstacle, or dithering in a trap), it *hunts*: it turns to the freest heading all round,
+drives ``hunt_distance`` that way and tries the path again, so a blocked corridor makes it wander
+to and fro in front of the blockage. An obstacle the lidar cannot see it drives into.
 """
 
 from __future__ import annotations
@@ -54,6 +54,9 @@ class ControllerSpec:
     #: Above this bearing to the lookahead point the robot turns in place.
     turn_in_place: float = math.radians(60)
     goal_tolerance: float = 0.25
+    #: It hunts once it has stayed within ``stall_radius`` m for ``stall_time`` s.
+    stall_radius: float = 0.15
+    stall_time: float = 3.0
     hunt_distance: float = 0.8
     hunt_speed: float = 0.3
     hunt_time: float = 8.0
@@ -74,11 +77,13 @@ class PathFollower:
         self.half_width = robot.radius + 0.05
         self._index = 0
         self._hunt: _Hunt | None = None
+        self._anchor: tuple[float, float, float] | None = None
 
     def reset(self) -> None:
         """Forget the progress along the path and any hunt (a new path, a recovery)."""
         self._index = 0
         self._hunt = None
+        self._anchor = None
 
     def lookahead_point(self, pose: np.ndarray, path: np.ndarray) -> np.ndarray:
         """The first path point ``lookahead`` beyond the nearest one (searching forwards only)."""
@@ -106,15 +111,23 @@ class PathFollower:
         room = free_distance(points, HEADINGS, self.half_width, robot.lidar_range)
         wanted = min(spec.room, max(to_goal, 0.3))
         open_ = np.flatnonzero(room >= wanted)
-        if open_.size:
-            heading = float(HEADINGS[open_[np.argmin(np.abs(HEADINGS[open_] - bearing))]])
-        else:
-            heading = float(HEADINGS[np.argmax(room)])
-            if self._ahead(points) < spec.stop_distance + 0.1:
-                around = free_distance(points, ALL_ROUND, self.half_width, robot.lidar_range)
-                self._hunt = _Hunt(pose[2] + float(ALL_ROUND[np.argmax(around)]), pose.copy(),
-                                   t + spec.hunt_time)
+        heading = float(HEADINGS[open_[np.argmin(np.abs(HEADINGS[open_] - bearing))]]
+                        if open_.size else HEADINGS[np.argmax(room)])
+        if self._stalled(pose, t):
+            around = free_distance(points, ALL_ROUND, self.half_width, robot.lidar_range)
+            self._hunt = _Hunt(pose[2] + float(ALL_ROUND[np.argmax(around)]), pose.copy(),
+                               t + spec.hunt_time)
         return self._drive(heading, min(robot.max_speed, max(0.6 * to_goal, 0.05)), points)
+
+    def _stalled(self, pose: np.ndarray, t: float) -> bool:
+        """Whether the robot has stayed within ``stall_radius`` for ``stall_time`` s."""
+        if self._anchor is None or math.hypot(*(pose[:2] - self._anchor[1:])) > \
+                self.spec.stall_radius:
+            self._anchor = (t, float(pose[0]), float(pose[1]))
+        if t - self._anchor[0] < self.spec.stall_time:
+            return False
+        self._anchor = None
+        return True
 
     def _ahead(self, points: np.ndarray) -> float:
         return float(free_distance(points, np.zeros(1), self.half_width,

@@ -11,7 +11,7 @@ import heapq
 import math
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from vigia.bench.floor import Floor
 
@@ -53,10 +53,23 @@ class GridPlanner:
 
     def mark_blocked(self, x: float, y: float, radius: float) -> None:
         """Make the disc of ``radius`` around ``(x, y)`` lethal until :meth:`clear_marks`."""
-        rows, cols = np.indices(self.shape)
-        px, py = (cols + 0.5) * self.resolution, (rows + 0.5) * self.resolution
-        self._lethal |= (px - x) ** 2 + (py - y) ** 2 <= radius**2
+        self.mark_points(np.array([[x, y]]), radius)
         self.marks.append((x, y, radius))
+
+    def mark_points(self, points: np.ndarray, radius: float) -> None:
+        """Make everything within ``radius`` of the points ``(N, 2)`` lethal (an obstacle
+        layer: what the lidar saw, inflated) until :meth:`clear_marks`."""
+        if len(points) == 0:
+            return
+        rows, cols = self.shape
+        seen = np.zeros(self.shape, dtype=bool)
+        r = np.clip((points[:, 1] / self.resolution).astype(int), 0, rows - 1)
+        c = np.clip((points[:, 0] / self.resolution).astype(int), 0, cols - 1)
+        seen[r, c] = True
+        reach = math.ceil(radius / self.resolution)
+        dr, dc = np.mgrid[-reach:reach + 1, -reach:reach + 1]
+        disc = (dr**2 + dc**2) * self.resolution**2 <= radius**2
+        self._lethal |= binary_dilation(seen, structure=disc)
 
     def clear_marks(self) -> None:
         self._lethal = self._static_lethal.copy()

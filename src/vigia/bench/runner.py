@@ -46,22 +46,11 @@ class BenchRun:
 
     @property
     def reached_goal(self) -> bool:
-        """Every task of the scenario ended with the robot truly at its goal."""
-        results = self.world.nav.results
-        return len(results) == len(self.scenario.goals) and all(
-            r.ended == "reached" for r in results)
+        return self.world.reached_all
 
     @property
     def ending(self) -> str:
-        """``reached``, ``GU`` (a task was given up), ``wrong-place`` or ``time_limit``."""
-        ended = [r.ended for r in self.world.nav.results]
-        if self.reached_goal:
-            return "reached"
-        if "wrong-place" in ended:
-            return "wrong-place"
-        if "abandoned" in ended and len(ended) == len(self.scenario.goals):
-            return "GU"
-        return "time_limit"
+        return self.world.ending
 
     @property
     def duration(self) -> float:

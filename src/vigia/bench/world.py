@@ -14,7 +14,7 @@ import numpy as np
 
 from vigia.bench.behaviors import BEHAVIORS, STOP, Behavior
 from vigia.bench.controller import PathFollower, scan_points
-from vigia.bench.localization import Localizer
+from vigia.bench.localization import Localizer, compose
 from vigia.bench.navigation import Navigation
 from vigia.bench.planner import GridPlanner
 from vigia.bench.scenario import Fault, Scenario
@@ -72,6 +72,26 @@ class BenchWorld:
     @property
     def finished(self) -> bool:
         return self.nav.done or self.time >= self.scenario.time_limit - 1e-9
+
+    @property
+    def reached_all(self) -> bool:
+        """Every task of the scenario ended with the robot truly at its goal."""
+        results = self.nav.results
+        return len(results) == len(self.scenario.goals) and all(
+            r.ended == "reached" for r in results)
+
+    @property
+    def ending(self) -> str:
+        """``reached``, ``GU`` (the last open task was given up), ``wrong-place`` (the robot
+        believed it had arrived) or ``time_limit``."""
+        ended = [r.ended for r in self.nav.results]
+        if self.reached_all:
+            return "reached"
+        if "wrong-place" in ended:
+            return "wrong-place"
+        if "abandoned" in ended and len(ended) == len(self.scenario.goals):
+            return "GU"
+        return "time_limit"
 
     def start(self, action: str) -> None:
         """Begin ``action``; an FP while FP runs just goes on."""
@@ -157,6 +177,16 @@ class BenchWorld:
         self.nav.follower.reset()
         if self.nav.off_path() > REJOIN:
             self.nav.replan()
+
+    def mark_seen(self, reach: float) -> None:
+        """Mark what the lidar sees within ``reach`` m into the planner's map (as the nav stack
+        believes it: placed from the estimate), inflated by the robot radius."""
+        points = self.points[np.hypot(*self.points.T) <= reach] if len(self.points) else []
+        if len(points):
+            beyond = points * (1.0 + 0.05 / np.hypot(*points.T))[:, None]  # into the obstacle
+            seen = np.array([compose(self.nav.pose, np.array([x, y, 0.0]))[:2]
+                             for x, y in beyond])
+            self.nav.planner.mark_points(seen, self.robot_spec.radius)
 
     def localization_error(self) -> tuple[float, float]:
         return self.nav.localizer.error(self.sim.pose)
