@@ -6,8 +6,8 @@ uniformly drawn state, the uniform belief) for the same horizon, each step being
 the next state and the observation, add the reward, update the belief exactly. vigia advances
 10,000 episodes at once; pomdp-py (the ``bench`` extra) runs its tabular models and
 ``update_histogram_belief`` one episode at a time, with the expected reward ``R(a, s)`` (its
-tabular reward model has no observation argument; the mean is the same). Both means are
-printed as a check that the two simulate the same thing.
+tabular reward model has no observation argument; the mean is the same). Both mean returns
+are printed with 95% intervals, a rough check that the two simulate the same thing.
 """
 
 from __future__ import annotations
@@ -28,21 +28,20 @@ from vigia.sim.simulator import Simulator, standard_starts
 from vigia.solvers.mdp import value_iteration
 
 
-def vigia_steps_per_second(model: POMDP, episodes: int) -> tuple[float, float, int]:
-    """Steps per second, mean return and horizon of vigia's simulator on MLS (after a warm-up)."""
+def vigia_steps_per_second(model: POMDP, episodes: int) -> tuple[float, np.ndarray, int]:
+    """Steps per second, returns and horizon of vigia's simulator on MLS (after a warm-up)."""
     sim = Simulator(model)
     mls = make_decisor("MLS", model, mdp=value_iteration(model))
     start = standard_starts(model)["random"]
     sim.run(mls, start, CommonDraws(1, 200))
     began = time.perf_counter()
     returns = sim.run(mls, start, CommonDraws(0, episodes))
-    return episodes * sim.horizon / (time.perf_counter() - began), float(returns.mean()), \
-        sim.horizon
+    return episodes * sim.horizon / (time.perf_counter() - began), returns, sim.horizon
 
 
 def pomdp_py_steps_per_second(model: POMDP, episodes: int, horizon: int, seed: int
-                              ) -> tuple[float, float]:
-    """Steps per second and mean return of pomdp-py simulating ``model`` with MLS."""
+                              ) -> tuple[float, np.ndarray]:
+    """Steps per second and returns of pomdp-py simulating ``model`` with MLS."""
     try:
         import pomdp_py
         from pomdp_py.utils.templates import (
@@ -85,14 +84,20 @@ def pomdp_py_steps_per_second(model: POMDP, episodes: int, horizon: int, seed: i
             belief = pomdp_py.update_histogram_belief(belief, action, observation, O, T)
             state = next_state
         returns.append(total)
-    return episodes * horizon / (time.perf_counter() - began), float(np.mean(returns))
+    return episodes * horizon / (time.perf_counter() - began), np.array(returns)
+
+
+def _mean(returns: np.ndarray) -> str:
+    ci = 1.96 * returns.std(ddof=1) / np.sqrt(returns.size) if returns.size > 1 else np.nan
+    return f"mean return {returns.mean():.2f} ± {ci:.2f}"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-default", action="store_true",
                         help="do not time the default evaluation")
-    parser.add_argument("--pomdp-py-episodes", type=int, default=6)
+    parser.add_argument("--pomdp-py-episodes", type=int, default=10,
+                        help="episodes for pomdp-py (default 10: about a minute)")
     args = parser.parse_args()
     model = robot_model()
     rows: list[tuple[str, str]] = []
@@ -103,13 +108,13 @@ def main() -> None:
         rows.append(("default `vigia evaluate` (robot, 10,000 episodes x 2 starts x "
                      f"{len({r.strategy for r in found.results})} strategies, K sweep, "
                      "point-based solve)", f"{seconds:.1f} s"))
-    ours, our_mean, horizon = vigia_steps_per_second(model, 10_000)
-    theirs, their_mean = pomdp_py_steps_per_second(model, args.pomdp_py_episodes, horizon, 0)
+    ours, our_returns, horizon = vigia_steps_per_second(model, 10_000)
+    theirs, their_returns = pomdp_py_steps_per_second(model, args.pomdp_py_episodes, horizon, 0)
     rows += [
         (f"vigia simulator, MLS, random start, 10,000 episodes x {horizon} steps",
-         f"{ours:,.0f} steps/s (mean return {our_mean:.2f})"),
+         f"{ours:,.0f} steps/s ({_mean(our_returns)})"),
         (f"pomdp-py 1.3 tabular models, same, {args.pomdp_py_episodes} episodes",
-         f"{theirs:,.0f} steps/s (mean return {their_mean:.2f})"),
+         f"{theirs:,.0f} steps/s ({_mean(their_returns)})"),
         ("speed-up (steps per second, vigia / pomdp-py)", f"{ours / theirs:,.0f} x"),
     ]
     width = max(len(r[0]) for r in rows)

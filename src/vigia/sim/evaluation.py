@@ -28,9 +28,9 @@ from vigia.sim.simulator import START_NAMES, TAIL_TOLERANCE, Simulator, standard
 from vigia.solvers.mdp import value_iteration
 
 #: The normalized entropy thresholds K tried for each dual-mode strategy.
-THRESHOLDS = (0.1, 0.2, 0.3, 0.5, 0.7, 0.9)
+THRESHOLDS = (0.1, 0.3, 0.5, 0.7, 0.9)
 DEFAULT_EPISODES = 10_000
-SWEEP_EPISODES = 500
+SWEEP_EPISODES = 300
 POLICY_SECONDS = 10.0
 #: ``CommonDraws`` streams: the full set and the threshold sweep never share a seed.
 _FULL, _SWEEP, _SOLVER = 0, 1, 2
