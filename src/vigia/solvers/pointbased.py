@@ -31,6 +31,8 @@ from vigia.model.pomdp import POMDP
 
 #: How many beliefs Perseus samples by random walks from the start belief.
 PERSEUS_BELIEFS = 1000
+#: Each bound is pruned when it has grown by this factor since its last pruning.
+PRUNE_GROWTH = 2
 #: Below this fraction of non-zero entries, transition matrices are used in CSR form.
 SPARSE_DENSITY = 0.05
 
@@ -569,12 +571,14 @@ def _solve(model: POMDP, solver: str, time_limit: float, precision: float,
         step(run, start, rng, deadline, now.gap)
         if len(run.upper) > prune_upper:
             run.upper.prune()
-            prune_upper = 2 * max(len(run.upper), 32)
-        if len(run.lower) > prune_lower:
+            prune_upper = PRUNE_GROWTH * max(len(run.upper), 32)
+        pruning = len(run.lower) > prune_lower
+        if pruning:
             run.lower.prune(sp.vstack([run.upper.beliefs(), sp.csr_array(start[None])],
                                       format="csr"))
-            prune_lower = 2 * max(len(run.lower), 32)
         run.lower.compact()
+        if pruning:
+            prune_lower = PRUNE_GROWTH * max(len(run.lower), 32)
         now = bounds()
         history.append(now)
         if progress is not None:
