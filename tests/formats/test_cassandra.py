@@ -10,6 +10,7 @@ from vigia.errors import MemoryBudgetError, ModelError, ParseError, VigiaError
 from vigia.formats import cassandra
 from vigia.formats.cassandra import dump_pomdp, parse_pomdp, read_pomdp, write_pomdp
 from vigia.model import WILDCARD as W
+from vigia.model.pomdp import differences
 
 HEAD = "discount: 0.9\nvalues: reward\nstates: s1 s2\nactions: a b\nobservations: z1 z2\n"
 REST = "T: * identity\nO: * uniform\n"
@@ -304,6 +305,9 @@ def test_dump_normalizes_and_reads_back():
     assert "start: 0.0 1.0\n" in text and "R: * : s1 : * : * -2.0\n" in text
     back = parse_pomdp(text)
     assert back.rewards.same_as(m.rewards)
+    odd = type(m)(m.states, m.actions, m.observations, m.discount, m.start, m.T, m.O,
+                  m.rewards, "a\nT: b identity")  # a source with a line end stays a comment
+    assert differences(parse_pomdp(dump_pomdp(odd)), m) == []
     np.testing.assert_array_equal(dense(back, "T", 0), dense(m, "T", 0))
 
 

@@ -750,7 +750,8 @@ def dump_pomdp(model: POMDP) -> str:
     check_consistency(model)
     kinds = (("states", "state", model.states), ("actions", "action", model.actions),
              ("observations", "observation", model.observations))
-    out = [f"# {model.source}, written by vigia\n", f"discount: {float(model.discount)!r}\n",
+    out = [f"# {' '.join(model.source.split())}, written by vigia\n",
+           f"discount: {float(model.discount)!r}\n",
            "values: reward\n"]
     for word, kind, names in kinds:
         out.append(f"{word}: {_declaration(names, kind, model.source)}\n")
