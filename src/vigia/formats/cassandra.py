@@ -69,6 +69,7 @@ _FAST_LINE = re.compile(
 _FAST_ROW = re.compile(rf"[ \t]*([TO])[ \t]*:{_ID}:{_ID}((?:[ \t]+{_UNSIGNED})+)[ \t]*")
 _FIRST_BODY_TOKEN = re.compile(r"(?<![^\s:])[TOR](?![^\s:])")
 _COMMENT = re.compile(r"#[^\n]*")
+_NEXT_CHAR = re.compile(r"\s*(\S)")
 _CHUNK = 1 << 20
 _MISSING = -2
 #: Bytes an expanded T or O entry takes while the reader sorts entries (indices, value, order).
@@ -122,7 +123,9 @@ def parse_pomdp(text: str, source: str = "<string>", *, storage: Storage = "auto
     split = first.start() if first else len(clean)
     end = _end_token(first)
     tokens = [*tokenize(clean[:split]), *([end] if end else [])]
-    head = _Preamble.parse(Cursor(tokens, source, clean), end, budget)
+    after = _NEXT_CHAR.match(clean, split + 1)
+    stray = end if end and not (after and after.group(1) == ":") else None  # 'T' as a name
+    head = _Preamble.parse(Cursor(tokens, source, clean), end, budget, _reserved_hint(stray))
     _check_budget(head, storage, budget, source)
     body = _Body(head, source, clean, budget)
     if first:
@@ -169,9 +172,10 @@ class _Preamble:
         return len(self.names[kind])
 
     @staticmethod
-    def parse(cur: Cursor, end: Token | None, budget: int) -> _Preamble:
+    def parse(cur: Cursor, end: Token | None, budget: int, end_hint: str | None) -> _Preamble:
         """The preamble from ``cur``, whose last token is ``end``, the first T, O or R (if any);
-        a count whose names alone would pass ``budget`` bytes is refused before they are made."""
+        a count whose names alone would pass ``budget`` bytes is refused before they are made.
+        ``end_hint`` says what is wrong with ``end`` if the preamble is short there."""
         head = _Preamble()
         seen: dict[str, Token] = {}
         while cur.peek() not in (None, end):
@@ -201,9 +205,9 @@ class _Preamble:
                 head._declare(cur, _KINDS[word], budget)
         for word in ("discount", "states", "actions", "observations"):
             if word not in seen:
-                raise cur.error(end, f"a '{word}:' line in the preamble",
-                                "the preamble declares discount, states, actions and "
-                                "observations before any T, O or R")
+                raise cur.error(end, f"the '{word}:' line of the preamble",
+                                end_hint or "the preamble declares discount, states, actions "
+                                "and observations before any T, O or R")
         if "start" not in seen:
             head.start = np.full(head.num("state"), 1.0 / head.num("state"))
         return head
