@@ -435,6 +435,8 @@ def _hsvi_trial(run: _Backups, start: np.ndarray, epsilon: float, deadline: floa
         node = run.expand(node.successor(a, z) / prob[z])
     run.update(node)
     for parent, a, z in reversed(path):
+        if time.perf_counter() > deadline:  # a very deep walk (discount near 1) is cut short
+            break
         run.refresh(parent, a, z)
         run.update(parent)
 
