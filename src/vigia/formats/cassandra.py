@@ -392,6 +392,15 @@ def _normalized(p: np.ndarray, cur: Cursor, at: Token, what: str) -> np.ndarray:
     return p / total if abs(total - 1.0) > EXACT_TOLERANCE else p
 
 
+def _columns(indices: tuple[np.ndarray | int, ...], v: np.ndarray,
+             line: np.ndarray | int, seq: np.ndarray | int) -> tuple[np.ndarray, ...]:
+    """Entries as flat columns, scalars broadcast: the indices, the values, their places."""
+    arrays = np.broadcast_arrays(*(np.asarray(x, np.int64) for x in (*indices, line, seq)),
+                                 np.asarray(v, np.float64))
+    *ints, value = (np.ravel(x) for x in arrays)
+    return (*ints[:-2], value, *ints[-2:])
+
+
 class _Table:
     """The T or O entries of a file, wildcards unexpanded, with whole-matrix sets that clear."""
 
@@ -406,10 +415,7 @@ class _Table:
 
     def block(self, a: np.ndarray | int, r: np.ndarray | int, c: np.ndarray | int,
               v: np.ndarray, line: np.ndarray | int, seq: np.ndarray | int) -> None:
-        arrays = np.broadcast_arrays(np.asarray(a, np.int64), np.asarray(r, np.int64),
-                                     np.asarray(c, np.int64), np.asarray(v, np.float64),
-                                     np.asarray(line, np.int64), np.asarray(seq, np.int64))
-        self.chunks.append(tuple(np.ravel(x) for x in arrays))
+        self.chunks.append(_columns((a, r, c), v, line, seq))
 
     def clear(self, a: int, line: int, seq: int) -> None:
         """A whole-matrix statement for action ``a`` (or all): earlier entries no longer count."""
@@ -520,10 +526,7 @@ class _Rules:
     def block(self, a: int | np.ndarray, s: int | np.ndarray, s2: int | np.ndarray,
               z: int | np.ndarray, v: np.ndarray, line: int | np.ndarray,
               seq: int | np.ndarray) -> None:
-        arrays = np.broadcast_arrays(*(np.asarray(x, np.int64) for x in (a, s, s2, z)),
-                                     np.asarray(v, np.float64), np.asarray(line, np.int64),
-                                     np.asarray(seq, np.int64))
-        self.chunks.append(tuple(np.ravel(x) for x in arrays))
+        self.chunks.append(_columns((a, s, s2, z), v, line, seq))
 
     def build(self) -> RewardRules:
         if not self.chunks:
