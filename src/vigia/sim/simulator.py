@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from vigia.belief import BeliefUpdater
 from vigia.decision.base import Decisor
@@ -99,11 +100,15 @@ class Simulator:
         """The discounted return of each of ``draws.episodes`` episodes, shape ``(episodes,)``.
 
         ``progress(n)`` is called after each simulated step with the episodes it advanced.
+        BLAS runs single-threaded meanwhile: a step's products are many and small, and more
+        threads only spin (they cost about twice the CPU time, and more wall time on a busy
+        machine).
         """
         blocks = list(range(draws.num_blocks))
-        parts = [self._run_chunk(decisor, start, draws, blocks[i:i + self._chunk_blocks],
-                                 progress)
-                 for i in range(0, len(blocks), self._chunk_blocks)]
+        with threadpool_limits(limits=1, user_api="blas"):
+            parts = [self._run_chunk(decisor, start, draws, blocks[i:i + self._chunk_blocks],
+                                     progress)
+                     for i in range(0, len(blocks), self._chunk_blocks)]
         return np.concatenate(parts)
 
     def _run_chunk(self, decisor: Decisor, start: Start, draws: CommonDraws,
