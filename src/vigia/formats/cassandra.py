@@ -70,6 +70,9 @@ _FAST_ROW = re.compile(rf"[ \t]*([TO])[ \t]*:{_ID}:{_ID}((?:[ \t]+{_UNSIGNED})+)
 _FIRST_BODY_TOKEN = re.compile(r"(?<![^\s:])[TOR](?![^\s:])")
 _COMMENT = re.compile(r"#[^\n]*")
 _NEXT_CHAR = re.compile(r"\s*(\S)")
+# Runs of numbers joined by single spaces: probabilities (no sign but +) and numbers.
+_PROBABILITIES = re.compile(rf"\+?{_UNSIGNED}(?: \+?{_UNSIGNED})*")
+_NUMBERS = re.compile(rf"[+-]?{_UNSIGNED}(?: [+-]?{_UNSIGNED})*")
 _CHUNK = 1 << 20
 _MISSING = -2
 #: Bytes an expanded T or O entry takes while the reader sorts entries (indices, value, order).
@@ -339,8 +342,21 @@ def _discount(cur: Cursor) -> float:
     return float(token.text)
 
 
+def _bulk(cur: Cursor, n: int, number: re.Pattern[str]) -> np.ndarray | None:
+    """The next ``n`` tokens as numbers when they all are (``number`` says which), else None."""
+    texts = [t.text for t in cur.tokens[cur.i:cur.i + n]]
+    if len(texts) < n or not number.fullmatch(" ".join(texts)):
+        return None
+    cur.i += n
+    return np.array(list(map(float, texts)))
+
+
 def _probabilities(cur: Cursor, n: int, what: str) -> np.ndarray:
     """Exactly ``n`` probabilities (unsigned numbers) for ``what``."""
+    out = _bulk(cur, n, _PROBABILITIES)
+    if out is not None:
+        _no_more_numbers(cur, n, what)
+        return out
     out = np.empty(n)
     for k in range(n):
         expected = _nth("probability", k, n, what)
@@ -356,6 +372,10 @@ def _probabilities(cur: Cursor, n: int, what: str) -> np.ndarray:
 
 def _numbers(cur: Cursor, n: int, what: str) -> np.ndarray:
     """Exactly ``n`` numbers for ``what``, signs allowed (also apart: ``- 4``)."""
+    out = _bulk(cur, n, _NUMBERS)
+    if out is not None:
+        _no_more_numbers(cur, n, what)
+        return out
     out = np.empty(n)
     for k in range(n):
         expected = _nth("number", k, n, what)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from vigia.errors import ParseError
 
@@ -18,8 +18,9 @@ _NUMBER = re.compile(r"[+-]?\d+\.?\d*(?:[eE][+-]?\d+)?")
 _LEADING_DOT = re.compile(r"[+-]?\.\d")
 
 
-@dataclass(frozen=True, slots=True)
-class Token:
+class Token(NamedTuple):
+    """One token and where it starts (a named tuple: files make millions of them)."""
+
     text: str
     line: int
     col: int
