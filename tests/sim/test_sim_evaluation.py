@@ -8,6 +8,7 @@ import pytest
 
 from vigia.errors import ConfigError, UnknownNameError
 from vigia.sim.evaluation import THRESHOLDS, evaluate
+from vigia.solvers.mdp import MDPConvergenceWarning
 
 SOME = ["OMNI", "MLS", "QMDP", "D-QMDP", "A-MLS"]
 
@@ -53,6 +54,15 @@ def test_json_schema(tiger_evaluation) -> None:
         assert row["start"] in ("nominal", "random")
         assert isinstance(row["mean"], float) and isinstance(row["episodes"], int)
     assert found["notes"] and "left out" in found["notes"][0]
+
+
+def test_json_of_an_undiscounted_model_is_strict(make_random_model) -> None:
+    with pytest.warns(MDPConvergenceWarning):  # the COMDP of discount 1 has no bound either
+        found = evaluate(make_random_model(2, discount=1.0), episodes=1, horizon=5,
+                         strategies=["MLS"], progress=False)
+    text = json.dumps(found.to_json(), allow_nan=False)
+    assert json.loads(text)["tail_bound"] is None
+    assert json.loads(text)["results"][0]["ci95"] is None  # one episode: no interval
 
 
 def test_the_table_shows_every_strategy_and_k(tiger_evaluation) -> None:

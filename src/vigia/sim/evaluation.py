@@ -74,7 +74,11 @@ class Evaluation:
     seconds: float = 0.0
 
     def to_json(self) -> dict[str, object]:
-        return asdict(self)
+        """A plain dict for ``json.dumps``; an unbounded tail (discount 1) is ``None``."""
+        found = asdict(self)
+        if math.isinf(self.tail_bound):
+            found["tail_bound"] = None
+        return found
 
     def row(self, strategy: str, start: str) -> Row:
         for r in self.results:
