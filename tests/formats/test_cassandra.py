@@ -169,6 +169,12 @@ def test_rows_on_one_line_or_running_on():
     fails(HEAD + "T: a : s1 0.5 0.5\n0.1\n", "7:1:", "found '0.1'")
 
 
+def test_only_line_ends_start_lines():
+    # a form feed or vertical tab is space inside a line (as for pomdp-solve), not a line end
+    fails("discount: 0.9\fvalues: reward\vstates: 2\r\nactions: x y\nobservations: 1 1\n",
+          "3:17:", "found '1', expected a preamble line")
+
+
 def test_one_line_and_line_per_entry_read_the_same():
     lines = HEAD + "T: * : * : s1 1\nT: a : s2 : s1 0\nT: a : s2 : s2 1\nO: * uniform\n"
     m1, m2 = parse_pomdp(lines), parse_pomdp(lines.replace("\n", " "))
