@@ -109,6 +109,9 @@ def main() -> None:
           f"{model.num_observations} observations; {os.cpu_count()} cores, load "
           f"{os.getloadavg()[0]:.2f}, OPENBLAS_NUM_THREADS="
           f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
+    if os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5:
+        print("note: other processes load the machine, so the rates below are lower and "
+              "vary; compare the ratios, which are measured turn by turn")
     mix = {model.actions[i]: int(n) for i, n in enumerate(np.bincount(actions,
                                                                        minlength=7)) if n}
     print(f"occurring batch: actions {mix}, {len(set(zip(actions, observations, strict=True)))} "
