@@ -37,14 +37,10 @@ class Omniscient(Decisor):
     def __init__(self, model: POMDP, mdp: MDPSolution) -> None:
         self.model, self.policy = model, mdp.policy
 
-    @staticmethod
-    def _missing() -> ConfigError:
-        return ConfigError("OMNI sees the true state, which only a simulator knows: pass "
-                           "true_state (or use another strategy on a robot)")
-
     def _states(self, true_states: np.ndarray | int | None) -> np.ndarray:
         if true_states is None:
-            raise self._missing()
+            raise ConfigError("OMNI sees the true state, which only a simulator knows: pass "
+                              "true_state (or use another strategy on a robot)")
         states = np.asarray(true_states, dtype=np.int64)
         S = self.model.num_states
         if states.size and (states.min() < 0 or states.max() >= S):
