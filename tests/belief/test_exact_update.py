@@ -120,7 +120,7 @@ def test_impossible_observation_raises_naming_everything(storage):
                        match=r"tiny.pomdp: observation 'z1' has probability 0 after action "
                              r"'a0' from the belief \[s0 1\].*on_impossible='predict'"):
         updater.update(b, 0, 1)
-    with pytest.raises(ImpossibleObservationError, match="'z1'"):
+    with pytest.raises(ImpossibleObservationError, match=r"'z1'.*from belief 1 of the batch"):
         updater.update_batch(np.array([[0.5, 0.5], b]), np.array([0, 0]), np.array([1, 1]))
 
 

@@ -221,10 +221,12 @@ class BeliefUpdater:
             raise VigiaError("belief has non-finite entries: " + repr(belief[:8]))
         return self._impossible(belief, a, z)
 
-    def _impossible(self, belief: np.ndarray, a: int, z: int) -> np.ndarray:
+    def _impossible(self, belief: np.ndarray, a: int, z: int, row: int | None = None
+                    ) -> np.ndarray:
         model = self.model
+        which = "the belief" if row is None else f"belief {row} of the batch"
         what = (f"observation {model.observations[z]!r} has probability 0 after action "
-                f"{model.actions[a]!r} from the belief [{describe_belief(model, belief)}]")
+                f"{model.actions[a]!r} from {which} [{describe_belief(model, belief)}]")
         if self.on_impossible == "raise":
             raise ImpossibleObservationError(
                 f"{model.source}: {what}; the model says it cannot happen: check the observation "
@@ -266,5 +268,5 @@ class BeliefUpdater:
         for i in np.flatnonzero(failed):
             if not np.all(np.isfinite(beliefs[i])):
                 raise VigiaError(f"belief {i} of the batch has non-finite entries")
-            out[i] = self._impossible(beliefs[i], int(actions[i]), int(observations[i]))
+            out[i] = self._impossible(beliefs[i], int(actions[i]), int(observations[i]), i)
         return out
