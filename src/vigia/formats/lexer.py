@@ -35,7 +35,7 @@ class Token(NamedTuple):
 
 def normalize_newlines(text: str) -> str:
     """``text`` with CRLF and CR line ends made LF; columns stay where they were."""
-    return text.replace("\r\n", "\n").replace("\r", "\n")
+    return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
 
 
 def tokenize_line(line: str, lineno: int) -> Iterator[Token]:
@@ -58,8 +58,7 @@ class Cursor:
         self.tokens = list(tokens)
         self.i = 0
         self.source = source
-        if "\r" in text:
-            text = normalize_newlines(text)
+        text = normalize_newlines(text)
         self._end_line = max(1, text.count("\n") + 1) if text else (
             self.tokens[-1].line if self.tokens else 1)
 
