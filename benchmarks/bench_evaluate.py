@@ -13,6 +13,7 @@ are printed with 95% intervals, a rough check that the two simulate the same thi
 from __future__ import annotations
 
 import argparse
+import os
 import random
 import sys
 import time
@@ -102,12 +103,15 @@ def main() -> None:
     model = robot_model()
     rows: list[tuple[str, str]] = []
     if not args.skip_default:
-        began = time.perf_counter()
+        load = os.getloadavg()[0]
+        began, cpu = time.perf_counter(), time.process_time()
         found = evaluate(model)
-        seconds = time.perf_counter() - began
+        seconds, cpu = time.perf_counter() - began, time.process_time() - cpu
         rows.append(("default `vigia evaluate` (robot, 10,000 episodes x 2 starts x "
                      f"{len({r.strategy for r in found.results})} strategies, K sweep, "
-                     "point-based solve)", f"{seconds:.1f} s"))
+                     "point-based solve)",
+                     f"{seconds:.1f} s wall, {cpu:.1f} s CPU (load average {load:.1f} "
+                     f"on {os.cpu_count()} cores)"))
     ours, our_returns, horizon = vigia_steps_per_second(model, 10_000)
     theirs, their_returns = pomdp_py_steps_per_second(model, args.pomdp_py_episodes, horizon, 0)
     rows += [
