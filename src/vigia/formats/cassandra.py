@@ -601,7 +601,8 @@ class _Body:
             ids = [_resolve(list(map(itemgetter(k), sel)), lookup[name]) for k, name in ids_at]
             ok = np.logical_and.reduce([x != _MISSING for x in ids])
             fast[picked[~ok]] = False
-            value = np.array(list(map(float, map(itemgetter(ids_at[-1][0] + 1), sel))))
+            value = np.fromiter(map(float, map(itemgetter(ids_at[-1][0] + 1), sel)),
+                                dtype=np.float64, count=len(sel))
             table.block(*(x[ok] for x in ids), value[ok], picked[ok] + first_line, 0)
         generic = [i for i in np.flatnonzero(~fast).tolist() if lines[i].strip()]
         rows_taken = self._rows(lines, generic, first_line, lookup)
@@ -764,7 +765,8 @@ class _Body:
 
 
 def _resolve(texts: list[str], table: dict[str, int]) -> np.ndarray:
-    return np.array(list(map(table.get, texts, repeat(_MISSING, len(texts)))), dtype=np.int64)
+    return np.fromiter(map(table.get, texts, repeat(_MISSING, len(texts))), dtype=np.int64,
+                       count=len(texts))
 
 
 # ----------------------------------------------------------------------------- writing
