@@ -64,6 +64,7 @@ def test_a_given_policy_is_used_instead_of_solving(corpus_dir, tmp_path, capsys)
     (["--policy", "no/such.alpha"], "cannot read the policy"),
     (["no/such/model.pomdp"], "cannot read the model"),
     (["--strategies", "MSL"], "did you mean 'MLS'"),
+    (["--starts", "nominal,randon"], "did you mean 'random'"),
     (["--episodes", "0"], "episodes must be at least 1"),
     (["--tolerance", "-1"], "tolerance must be positive"),
 ])
@@ -72,3 +73,11 @@ def test_bad_arguments_exit_2_with_a_message(args, message, tmp_path, capsys) ->
     err = capsys.readouterr().err
     assert err.startswith("vigia evaluate: error:") and message in err
     assert "Traceback" not in err
+
+
+def test_the_model_start_can_be_chosen(corpus_dir, tmp_path, capsys) -> None:
+    args = ["evaluate", str(corpus_dir / "tiger.95.pomdp"), *FAST, "--horizon", "30",
+            "--strategies", "QMDP", "--starts", "model", "--json", "-o", str(tmp_path)]
+    assert main(args) == 0
+    rows = json.loads(capsys.readouterr().out)["results"]
+    assert [(r["strategy"], r["start"]) for r in rows] == [("QMDP", "model")]

@@ -9,9 +9,11 @@ import pytest
 
 from vigia.decision import make_decisor
 from vigia.errors import ConfigError
+from vigia.formats import load_model
 from vigia.sim.baselines import ConstantAction
 from vigia.sim.events import BLOCK, CommonDraws
 from vigia.sim.simulator import Simulator, horizon_for, standard_starts
+from vigia.solvers.pointbased import solve
 
 
 def test_two_identical_decisors_meet_the_same_events(tiger_model) -> None:
@@ -108,8 +110,21 @@ def test_starts(robot_like_model, tiger_model) -> None:
     assert starts["nominal"].belief.tolist() == [1.0, 0.0]
     assert starts["random"].state.tolist() == [0.5, 0.5]
     assert np.array_equal(starts["random"].belief, robot_like_model.start)
+    assert starts["model"].state is starts["model"].belief is robot_like_model.start
     known = type(tiger_model)(*(getattr(tiger_model, f) for f in
                                 ("states", "actions", "observations", "discount")),
                               np.array([1.0, 0.0]), tiger_model.T, tiger_model.O,
                               tiger_model.rewards)
     assert standard_starts(known)["random"].belief.tolist() == [0.5, 0.5]
+
+
+def test_a_solved_policy_earns_the_published_value_of_rocksample(corpus_dir) -> None:
+    """RockSample_4_4: SARSOP's converged value of the start belief is 17.9245 (index.tsv)."""
+    model = load_model(corpus_dir / "RockSample_4_4.pomdp")
+    found = solve(model, time_limit=10, rng=np.random.default_rng(0))
+    assert found.converged
+    sim = Simulator(model, tolerance=1e-3)
+    policy = make_decisor("POLICY", model, alpha=found.alpha)
+    returns = sim.run(policy, standard_starts(model)["model"], CommonDraws(0, 2000))
+    ci = 1.96 * returns.std(ddof=1) / math.sqrt(returns.size)
+    assert abs(returns.mean() - 17.9245) < ci + sim.tail_bound

@@ -16,7 +16,7 @@ from vigia.sim.evaluation import (
     SWEEP_EPISODES,
     evaluate,
 )
-from vigia.sim.simulator import TAIL_TOLERANCE
+from vigia.sim.simulator import START_NAMES, TAIL_TOLERANCE
 
 HELP = "compare every decision strategy on a model by simulation (the paper's Figure 3)"
 FIGURE = "figure3.png"
@@ -34,6 +34,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"folder for {FIGURE} (default ./evaluation)")
     parser.add_argument("--strategies", type=lambda s: [n.strip() for n in s.split(",")],
                         help="comma-separated strategies to run (default all)")
+    parser.add_argument("--starts", type=lambda s: [n.strip() for n in s.split(",")],
+                        default=list(START_NAMES),
+                        help="comma-separated starts: nominal, random (the default: the "
+                             "paper's) and model (state and belief from the model's start)")
     parser.add_argument("--sweep-episodes", type=int, default=SWEEP_EPISODES,
                         help="episodes per K tried for D-X and A-X, drawn with other seeds "
                              f"(default {SWEEP_EPISODES})")
@@ -60,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
                               f"{error.strerror or error}; write one with vigia solve MODEL -o "
                               "FILE.alpha") from None
     found = evaluate(model, episodes=args.episodes, seed=args.seed, strategies=args.strategies,
+                     starts=args.starts,
                      sweep_episodes=args.sweep_episodes, policy_seconds=args.policy_seconds,
                      policy=policy,
                      tolerance=args.tolerance, horizon=args.horizon, progress=not args.quiet)

@@ -30,6 +30,7 @@ from vigia.sim.rewards import StepRewards
 TAIL_TOLERANCE = 0.01
 #: Beliefs held at once (episodes x states); larger batches are run in chunks of blocks.
 BELIEF_BUDGET = 1 << 22
+#: The paper's two starting situations, the default of an evaluation.
 START_NAMES = ("nominal", "random")
 #: Decisors that never read the belief: no beliefs are kept for them.
 BLIND = (Omniscient, ConstantAction, RoundRobinRecovery)
@@ -45,11 +46,13 @@ class Start:
 
 
 def standard_starts(model: POMDP) -> dict[str, Start]:
-    """The paper's two starting situations.
+    """The paper's two starting situations, and the model's own.
 
     ``nominal``: the state named ``nominal`` (else the first state), known to the decisor.
     ``random``: a state drawn uniformly, the belief the model's start; where the start leaves
     some state out (so the truth could contradict the belief), the uniform belief instead.
+    ``model``: a state drawn from the model's start, which is also the belief (what solvers
+    such as SARSOP simulate, to compare with their values of the start belief).
     """
     S = model.num_states
     nominal = np.zeros(S)
@@ -57,7 +60,8 @@ def standard_starts(model: POMDP) -> dict[str, Start]:
     uniform = np.full(S, 1.0 / S)
     belief = model.start if np.all(model.start > 0) else uniform
     return {"nominal": Start("nominal", nominal, nominal),
-            "random": Start("random", uniform, belief)}
+            "random": Start("random", uniform, belief),
+            "model": Start("model", model.start, model.start)}
 
 
 def horizon_for(discount: float, max_abs_reward: float, tolerance: float) -> int:
