@@ -26,6 +26,7 @@ from vigia.sim.baselines import robot_baselines
 from vigia.sim.events import CommonDraws
 from vigia.sim.simulator import START_NAMES, TAIL_TOLERANCE, Simulator, standard_starts
 from vigia.solvers.mdp import value_iteration
+from vigia.solvers.pointbased import Bounds, solve
 
 #: The normalized entropy thresholds K tried for each dual-mode strategy.
 THRESHOLDS = (0.1, 0.3, 0.5, 0.7, 0.9)
@@ -143,7 +144,7 @@ def evaluate(
     all_starts = standard_starts(model)
     _check_names("start", starts, list(all_starts))
     baselines, notes = robot_baselines(model)
-    known = list(dict.fromkeys([*STRATEGIES, "POLICY", *(b.name for b in baselines)]))
+    known = [*STRATEGIES, *(b.name for b in baselines)]
     chosen = list(known if strategies is None else strategies)
     _check_names("strategy", chosen, known)
     simulator = Simulator(model, tolerance=tolerance, horizon=horizon)
@@ -195,10 +196,13 @@ def evaluate(
 def _solve_policy(model: POMDP, seconds: float, seed: int, bar: tqdm
                   ) -> tuple[AlphaVectors, dict[str, float]]:
     """Solve the point-based policy once; its bounds at the model's start belief."""
-    from vigia.solvers.pointbased import solve
-
     bar.set_description(f"solving the point-based policy ({seconds:g} s)")
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_SOLVER,)))
-    found = solve(model, time_limit=seconds, rng=rng)
+
+    def show(now: Bounds) -> None:
+        bar.set_postfix_str(f"bounds [{now.lower:.4g}, {now.upper:.4g}]")
+
+    found = solve(model, time_limit=seconds, rng=rng, progress=show)
+    bar.set_postfix_str("")
     return found.alpha, {"time_limit": seconds, "seconds": float(found.seconds),
                          "lower": float(found.lower), "upper": float(found.upper)}
