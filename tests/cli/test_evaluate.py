@@ -36,7 +36,7 @@ def test_json_on_a_corpus_file_with_every_strategy(corpus_dir, tmp_path, capsys)
 
 
 def test_table_on_the_robot_with_its_baselines(tmp_path, capsys) -> None:
-    rc = main(["evaluate", *FAST, "--strategies", "OMNI,MLS,NOMINAL,ROUND-ROBIN",
+    rc = main(["evaluate", "--episodes", "60", "--strategies", "OMNI,MLS,NOMINAL,ROUND-ROBIN",
                "-o", str(tmp_path)])
     assert rc == 0
     out, err = capsys.readouterr()
@@ -45,6 +45,7 @@ def test_table_on_the_robot_with_its_baselines(tmp_path, capsys) -> None:
     for name in ("OMNI", "MLS", "NOMINAL", "ROUND-ROBIN"):
         assert any(line.startswith(name + " ") for line in lines)
     assert "figure3.png" in err
+    assert "evaluate:" in err and "step/s" in err  # the progress bar, on stderr
 
 
 def test_a_given_policy_is_used_instead_of_solving(corpus_dir, tmp_path, capsys) -> None:
