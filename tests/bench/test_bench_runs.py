@@ -33,6 +33,26 @@ def test_blocked_corridor_takes_go_then_np_and_gets_there() -> None:
     assert any("EPM" in s.observation for s in before_go)  # the position monitor fired
 
 
+def test_invisible_obstacle_takes_ma_then_np_and_gets_there() -> None:
+    run = _run("invisible-obstacle", 2)
+    assert run.reached_goal
+    assert run.recoveries == ["MA", "NP"]
+    ma = run.actions.index("MA")
+    assert any("EPS" in s.observation and "EPM" in s.observation
+               for s in run.result.steps[:ma])  # stopped at it, then pushing in place
+
+
+def test_lost_robot_relocalizes_and_arrives() -> None:
+    run = _run("lost", 0)
+    assert run.reached_goal and run.recoveries == ["RL"]
+    assert any("SD" in s.observation for s in run.result.steps)  # it looked for landmarks
+
+
+def test_local_minimum_is_left_by_a_new_path() -> None:
+    run = _run("local-minimum", 0)
+    assert run.reached_goal and "NP" in run.recoveries
+
+
 def test_degraded_motor_sends_for_help_then_arrives() -> None:
     run = _run("degraded-motor", 0)
     assert run.reached_goal and "SH" in run.recoveries

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from vigia.bench.controller import HEADINGS, PathFollower, free_distance
+from vigia.bench.controller import HEADINGS, MARGIN, PathFollower, free_distance
 from vigia.monitors.geometry import wrap_angle
 from vigia.supervisor.telemetry import ActionOutcome
 
@@ -46,6 +46,8 @@ class BehaviorSpec:
     #: Send Help: how long until someone comes and clears a hardware fault.
     help_delay: float = 20.0
     give_up_time: float = 1.0
+    #: Follow Path, lost: how often the robot looks around for landmarks.
+    look_period: float = 20.0
 
 
 class Behavior(ABC):
@@ -73,7 +75,11 @@ class Behavior(ABC):
 
 
 class FollowPath(Behavior):
-    """FP: follow the plan to the current goal; close the task on arrival, take the next."""
+    """FP: follow the plan to the current goal; close the task on arrival, take the next.
+
+    While its localization has lost track (it knows when its scans stop matching the map), the
+    robot turns a full circle in place every ``look_period`` s to find landmarks, as Xavier did.
+    """
 
     action = "FP"
 
@@ -81,6 +87,9 @@ class FollowPath(Behavior):
         world, nav = self.world, self.world.nav
         if nav.done:
             return STOP
+        look = self._look()
+        if look is not None:
+            return look
         if nav.arrived():
             world.end_task("reached" if world.truly_at_goal() else "wrong-place")
             return STOP
@@ -88,6 +97,19 @@ class FollowPath(Behavior):
             return STOP
         assert nav.route is not None
         return nav.follower.command(nav.pose, nav.route, world.points, world.time)
+
+    def _look(self) -> Command | None:
+        nav, spec, t = self.world.nav, self.spec, self.world.time
+        if nav.looking is None:
+            if nav.localizer.tracking or t - nav.looked_at < spec.look_period:
+                return None
+            nav.looking, nav.looked_at = 0.0, t
+        nav.looking += abs(self.world.sim.velocity[1]) * self.world.scenario.step_time
+        if nav.looking >= 2 * math.pi:
+            nav.looking, nav.looked_at = None, t
+            nav.follower.reset()
+            return None
+        return 0.0, 0.8 * self.world.robot_spec.max_turn
 
 
 class GoOpening(Behavior):
@@ -170,7 +192,7 @@ class MoveAway(Behavior):
         if self.heading is None:
             if backed < spec.back_off and self.elapsed < 2 * spec.back_off / 0.2:
                 return -0.2, 0.0
-            room = free_distance(world.points, HEADINGS, world.robot_spec.radius + 0.05,
+            room = free_distance(world.points, HEADINGS, world.robot_spec.radius + MARGIN,
                                  world.robot_spec.lidar_range)
             left, right = room[HEADINGS > 0].mean(), room[HEADINGS < 0].mean()
             self.heading = pose[2] + math.copysign(spec.turn_away, left - right)

@@ -4,9 +4,9 @@ Like Nav2's controller server with its collision monitor: it follows a lookahead
 path; among the headings it could take it picks the one nearest that point with room ahead (a
 vector-field-histogram choice); the forward speed falls with the room left straight ahead and is
 zero inside ``stop_distance``. When it has not got anywhere for ``stall_time`` seconds (stopped
-at an obstacle, or dithering in a trap), it *hunts*: it turns to the freest heading all round,
-drives ``hunt_distance`` that way and tries the path again, so a blocked corridor makes it wander
-to and fro in front of the blockage. An obstacle the lidar cannot see it drives into.
+at an obstacle, or dithering in a trap), it *hunts*: it turns back the way it came along the
+path, drives ``hunt_distance`` and tries again, so a blocked corridor makes it wander to and fro
+in front of the blockage. An obstacle the lidar cannot see it drives into.
 """
 
 from __future__ import annotations
@@ -19,7 +19,9 @@ import numpy as np
 from vigia.bench.simulation import RobotSpec
 from vigia.monitors.geometry import wrap_angle
 
-#: Headings the controller considers, in the robot frame; and all round, for hunting.
+#: The clearance the controller keeps beyond the robot's radius, m.
+MARGIN = 0.05
+#: Headings the controller considers, in the robot frame.
 HEADINGS = np.radians(np.arange(-90.0, 90.1, 5.0))
 ALL_ROUND = np.radians(np.arange(-180.0, 180.0, 15.0))
 
@@ -32,13 +34,19 @@ def scan_points(angles: np.ndarray, ranges: np.ndarray, range_max: float) -> np.
 
 def free_distance(points: np.ndarray, headings: np.ndarray, half_width: float,
                   horizon: float) -> np.ndarray:
-    """For each heading, how far a body ``2 * half_width`` wide can drive before a hit point."""
+    """For each heading, how far a body ``2 * half_width`` wide can drive before a hit point.
+
+    A point beside the robot (less than ``half_width`` ahead) blocks only if it is in the body's
+    own width (``half_width - MARGIN``): a robot pressed close to a wall can still drive along
+    it or away from it.
+    """
     if len(points) == 0:
         return np.full(len(headings), horizon)
     ux, uy = np.cos(headings)[:, None], np.sin(headings)[:, None]
     along = points[:, 0] * ux + points[:, 1] * uy
     lateral = np.abs(points[:, 1] * ux - points[:, 0] * uy)
-    blocking = (along > 0) & (lateral < half_width)
+    blocking = (along > 0) & ((lateral < half_width - MARGIN)
+                              | ((lateral < half_width) & (along > half_width)))
     reach = along - np.sqrt(np.clip(half_width**2 - lateral**2, 0.0, None))
     return np.clip(np.where(blocking, reach, horizon).min(axis=1), 0.0, horizon)
 
@@ -74,7 +82,7 @@ class PathFollower:
 
     def __init__(self, robot: RobotSpec, spec: ControllerSpec) -> None:
         self.robot, self.spec = robot, spec
-        self.half_width = robot.radius + 0.05
+        self.half_width = robot.radius + MARGIN
         self._index = 0
         self._hunt: _Hunt | None = None
         self._anchor: tuple[float, float, float] | None = None
@@ -114,10 +122,17 @@ class PathFollower:
         heading = float(HEADINGS[open_[np.argmin(np.abs(HEADINGS[open_] - bearing))]]
                         if open_.size else HEADINGS[np.argmax(room)])
         if self._stalled(pose, t):
-            around = free_distance(points, ALL_ROUND, self.half_width, robot.lidar_range)
-            self._hunt = _Hunt(pose[2] + float(ALL_ROUND[np.argmax(around)]), pose.copy(),
+            back = self._behind(pose, path, spec.hunt_distance + 0.2)
+            self._hunt = _Hunt(math.atan2(back[1] - pose[1], back[0] - pose[0]), pose.copy(),
                                t + spec.hunt_time)
         return self._drive(heading, min(robot.max_speed, max(0.6 * to_goal, 0.05)), points)
+
+    def _behind(self, pose: np.ndarray, path: np.ndarray, distance: float) -> np.ndarray:
+        """The path point ``distance`` back along the path from the nearest one (the way the
+        robot came, known to be free); the path's start when it is nearer."""
+        steps = np.hypot(*np.diff(path[:self._index + 1], axis=0).T)[::-1]
+        back = np.flatnonzero(np.cumsum(steps) >= distance)
+        return path[self._index - int(back[0]) - 1] if back.size else path[0]
 
     def _stalled(self, pose: np.ndarray, t: float) -> bool:
         """Whether the robot has stayed within ``stall_radius`` for ``stall_time`` s."""

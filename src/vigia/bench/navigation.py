@@ -40,6 +40,9 @@ class Navigation:
         self.path: np.ndarray | None = None
         self.route: np.ndarray | None = None
         self.results: list[GoalResult] = []
+        #: Looking around for landmarks (radians turned so far), and when it last did.
+        self.looking: float | None = None
+        self.looked_at = -math.inf
 
     @property
     def goal(self) -> tuple[float, float] | None:

@@ -119,8 +119,11 @@ class Simulation:
 
     @property
     def bumped(self) -> bool:
-        """Whether the robot's body touched something in the last step (its bumper)."""
-        return bool(self._robot.contact.in_contact)
+        """Whether the robot's front bumper (the front half of its body, +-60 degrees) touched
+        something in the last step."""
+        pose = self.pose
+        heading = np.array([math.cos(pose[2]), math.sin(pose[2])])
+        return any(float(r.normal @ heading) < -0.5 for r in self._robot.contact.reports)
 
     def step(self, v: float, w: float) -> None:
         """Drive with ``(v, w)`` for one ``step_time``."""

@@ -24,9 +24,12 @@ from vigia.supervisor.telemetry import Telemetry
 
 #: How near the true goal the robot must be for a task to count as reached.
 REACHED = 0.5
+#: The robot is put down at its start place within this error (m, rad), different per seed.
+START_NOISE = (0.1, 0.08)
 #: Farther than this from its path (after a relocalization) the robot plans anew.
 REJOIN = 1.0
-#: The base's bumper reflex, whatever the navigation commands: on contact it holds the robot
+#: The base's bumper reflex, whatever the navigation commands: on contact while driving forward
+#: it holds the robot
 #: still for ``BUMPER_HOLD`` s (a safety stop), then backs off at ``BACK_OFF_SPEED`` for
 #: ``BACK_OFF_TIME`` s and hands control back.
 BUMPER_HOLD, BACK_OFF_TIME, BACK_OFF_SPEED = 8.0, 2.0, 0.15
@@ -50,12 +53,14 @@ class BenchWorld:
         self.scenario, self.rng = scenario, rng
         self.robot_spec, self.behavior_spec = scenario.robot, scenario.behaviors
         floor = scenario.floor
-        self.sim = Simulation(floor, list(scenario.obstacles), scenario.robot, scenario.start,
+        start = np.array(scenario.start) + rng.normal(0.0, 1.0, 3) * np.array(
+            [START_NOISE[0], START_NOISE[0], START_NOISE[1]])
+        self.sim = Simulation(floor, list(scenario.obstacles), scenario.robot, tuple(start),
                               step_time=scenario.step_time, rng=rng)
         planner = GridPlanner(floor, radius=scenario.robot.radius + 0.05)
         goals = [(name, floor.place(name)) for name in scenario.goals]
         self.nav = Navigation(goals, planner, PathFollower(scenario.robot, scenario.controller),
-                              Localizer(scenario.localization, np.array(scenario.start), rng))
+                              Localizer(scenario.localization, start, rng))
         self.nav.replan()
         self.motor = 1.0
         self._pending: list[Fault] = sorted(scenario.faults, key=lambda f: f.at)
@@ -115,7 +120,7 @@ class BenchWorld:
         behavior = self.behavior
         v, w = behavior.command() if behavior is not None and behavior.outcome is None else STOP
         since = self.time - self._bumped_at
-        if self.sim.bumped and since > BUMPER_HOLD + BACK_OFF_TIME:
+        if self.sim.bumped and v > 0 and since > BUMPER_HOLD + BACK_OFF_TIME:
             self._bumped_at, since = self.time, 0.0
         drive = ((0.0, 0.0) if since < BUMPER_HOLD else
                  (-BACK_OFF_SPEED, 0.0) if since < BUMPER_HOLD + BACK_OFF_TIME else (v, w))

@@ -26,6 +26,13 @@ def _pose_at(t: np.ndarray, poses: np.ndarray, when: float) -> np.ndarray:
     return poses[min(int(np.searchsorted(t, when)), len(poses) - 1)]
 
 
+def _broken(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x and y of a trajectory with a gap wherever it jumps (a kidnap, a relocalization)."""
+    jumps = np.flatnonzero(np.hypot(*np.diff(poses[:, :2], axis=0).T) > 0.5) + 1
+    xy = np.insert(poses[:, :2], jumps, np.nan, axis=0)
+    return xy[:, 0], xy[:, 1]
+
+
 def plot_run(run: BenchRun, path: str | Path) -> Path:
     """Write the run's figure as a PNG to ``path``; returns the path."""
     scenario, log, steps = run.scenario, run.world.log, run.result.steps
@@ -43,9 +50,8 @@ def plot_run(run: BenchRun, path: str | Path) -> Path:
     t = np.array(log.t)
     truth, estimate = np.array(log.truth), np.array(log.estimate)
     if len(t):
-        ax.plot(estimate[:, 0], estimate[:, 1], color="tab:cyan", lw=1, ls="--",
-                label="estimated path")
-        ax.plot(truth[:, 0], truth[:, 1], color="tab:blue", lw=1.8, label="true path")
+        ax.plot(*_broken(estimate), color="tab:cyan", lw=1, ls="--", label="estimated path")
+        ax.plot(*_broken(truth), color="tab:blue", lw=1.8, label="true path")
     sx, sy, _ = scenario.start
     ax.plot(sx, sy, "o", color="tab:blue", ms=9, label="start")
     for name in scenario.goals:
