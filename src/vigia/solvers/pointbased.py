@@ -74,6 +74,7 @@ class PointBasedResult:
 
 
 Progress = Callable[[Bounds], None]
+Witness = tuple[np.ndarray, np.ndarray] | None
 
 
 class Dynamics:
@@ -85,7 +86,6 @@ class Dynamics:
                 f"{model.source}: discount {model.discount:g} has no bounded infinite-horizon "
                 "value, so point-based bounds do not exist; give the model a discount below 1 "
                 "(e.g. 'discount: 0.95')")
-        self.model = model
         self.discount = model.discount
         self.R = np.ascontiguousarray(model.R)
         #: ``O[a, z, s'] = O(z | a, s')``: observation-major, as successors are laid out.
@@ -136,14 +136,20 @@ def _grown(array: np.ndarray, size: int) -> np.ndarray:
 
 
 class LowerBound:
-    """Alpha vectors, grown by backups. Indices stay fixed until :meth:`compact`, which drops
-    the vectors that a later one dominates everywhere (and those a prune let go)."""
+    """Alpha vectors, grown by backups, each with its witness: the belief it was made for.
 
-    def __init__(self, actions: np.ndarray, vectors: np.ndarray) -> None:
+    Indices stay fixed until :meth:`compact`, which drops the vectors that a later one dominates
+    everywhere and those :meth:`prune` let go: the ones best at no witness belief.
+    """
+
+    def __init__(self, actions: np.ndarray, vectors: np.ndarray,
+                 witnesses: list[Witness] | None = None) -> None:
         self.size = len(actions)
         self._actions = _grown(np.array(actions, dtype=np.int64), 64)
         self._vectors = _grown(np.array(vectors, dtype=np.float64), 64)
         self._dropped = np.zeros(len(self._actions), dtype=bool)
+        #: Per vector, its belief as (states, probabilities); None for the blind vectors.
+        self.witnesses: list[Witness] = [None] * self.size if witnesses is None else witnesses
 
     def __len__(self) -> int:
         return self.size
@@ -167,25 +173,33 @@ class LowerBound:
         best = np.argmax(scores, axis=1)
         return scores[np.arange(len(best)), best], best
 
-    def add(self, action: int, vector: np.ndarray) -> None:
+    def add(self, action: int, vector: np.ndarray, witness: np.ndarray) -> None:
         self._dropped[:self.size] |= np.all(self.vectors <= vector, axis=1)
         self._actions = _grown(self._actions, self.size + 1)
         self._vectors = _grown(self._vectors, self.size + 1)
         self._dropped = _grown(self._dropped, self.size + 1)
         self._actions[self.size], self._vectors[self.size] = action, vector
         self._dropped[self.size] = False
+        support = np.flatnonzero(witness)
+        self.witnesses.append((support, witness[support]))
         self.size += 1
 
-    def prune(self, beliefs: sp.csr_array) -> None:
-        """Let go of the vectors that are best at none of ``beliefs`` (rows)."""
-        best = np.zeros(self.size, dtype=bool)
+    def prune(self) -> None:
+        """Let go of the vectors (but the blind ones) that are best at no witness belief."""
+        rows = [w for w in self.witnesses if w is not None]
+        beliefs = sp.csr_array(
+            (np.concatenate([p for _, p in rows]), np.concatenate([s for s, _ in rows]),
+             np.concatenate([[0], np.cumsum([len(s) for s, _ in rows])])),
+            shape=(len(rows), self.vectors.shape[1]))
+        keep = np.array([w is None for w in self.witnesses])
         for lo in range(0, beliefs.shape[0], 256):
-            best[np.argmax(beliefs[lo:lo + 256] @ self.vectors.T, axis=1)] = True
-        self._dropped[:self.size] |= ~best
+            keep[np.argmax(beliefs[lo:lo + 256] @ self.vectors.T, axis=1)] = True
+        self._dropped[:self.size] |= ~keep
 
     def compact(self) -> None:
         keep = np.flatnonzero(~self._dropped[:self.size])
-        self.__init__(self.actions[keep], self.vectors[keep])  # type: ignore[misc]
+        self.__init__(self.actions[keep], self.vectors[keep],  # type: ignore[misc]
+                      [self.witnesses[i] for i in keep])
 
     def alpha(self) -> AlphaVectors:
         return AlphaVectors(self.actions.copy(), self.vectors.copy())
@@ -267,11 +281,6 @@ class UpperBound:
         self.size += 1
         self.nnz = end
         self._ptr[self.size] = end
-
-    def beliefs(self) -> sp.csr_array:
-        """The points' beliefs, one per row."""
-        return sp.csr_array((1.0 / self._value_inv[:self.nnz], self._index[:self.nnz],
-                             self._ptr[:self.size + 1]), shape=(self.size, len(self.corner)))
 
     def prune(self) -> None:
         """Drop the points that the other points already bound as tightly at their own belief."""
@@ -409,7 +418,7 @@ class _Backups:
         """Back up both bounds at the node."""
         a, vector = self.backup(node)
         if vector @ node.belief > self.lower.values(node.belief[None])[0][0] + 1e-12:
-            self.lower.add(a, vector)
+            self.lower.add(a, vector, node.belief)
 
 
 def _hsvi_trial(run: _Backups, start: np.ndarray, epsilon: float, deadline: float) -> None:
@@ -483,11 +492,12 @@ def _perseus_stage(run: _Backups, beliefs: np.ndarray, rng: np.random.Generator,
         action, vector = run.backup(run.expand(beliefs[i]))
         if vector @ beliefs[i] < target[i]:
             action, vector = int(old.actions[best_old[i]]), old.vectors[best_old[i]]
-        new.add(action, vector)
+        new.add(action, vector, beliefs[i])
         reached = np.maximum(reached, beliefs @ vector)
     else:
         run.lower = LowerBound(np.concatenate([old.actions, new.actions]),
-                               np.vstack([old.vectors, new.vectors]))
+                               np.vstack([old.vectors, new.vectors]),
+                               old.witnesses + new.witnesses)
     run.backup(run.expand(beliefs[0]))
 
 
@@ -576,8 +586,7 @@ def _solve(model: POMDP, solver: str, time_limit: float, precision: float,
             prune_upper = PRUNE_GROWTH * max(len(run.upper), 32)
         pruning = len(run.lower) > prune_lower
         if pruning:
-            run.lower.prune(sp.vstack([run.upper.beliefs(), sp.csr_array(start[None])],
-                                      format="csr"))
+            run.lower.prune()
         run.lower.compact()
         if pruning:
             prune_lower = PRUNE_GROWTH * max(len(run.lower), 32)
