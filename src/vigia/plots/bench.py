@@ -14,12 +14,12 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from vigia.plots import PALETTE, save_figure
+from vigia.plots.replay import RECOVERY_COLORS, belief_panels
+
 if TYPE_CHECKING:
     from vigia.bench.runner import BenchRun
 
-ACTION_COLORS = {"NP": "tab:green", "RL": "tab:purple", "GO": "tab:orange", "MA": "tab:brown",
-                 "SH": "tab:red", "GU": "black"}
-OBSERVATIONS = ("EPS", "EPM", "LD", "SD", "BO", "ALT")
 
 
 def _pose_at(t: np.ndarray, poses: np.ndarray, when: float) -> np.ndarray:
@@ -50,19 +50,19 @@ def plot_run(run: BenchRun, path: str | Path) -> Path:
     t = np.array(log.t)
     truth, estimate = np.array(log.truth), np.array(log.estimate)
     if len(t):
-        ax.plot(*_broken(estimate), color="tab:cyan", lw=1, ls="--", label="estimated path")
-        ax.plot(*_broken(truth), color="tab:blue", lw=1.8, label="true path")
+        ax.plot(*_broken(estimate), color=PALETTE[4], lw=1, ls="--", label="estimated path")
+        ax.plot(*_broken(truth), color=PALETTE[0], lw=1.8, label="true path")
     sx, sy, _ = scenario.start
-    ax.plot(sx, sy, "o", color="tab:blue", ms=9, label="start")
+    ax.plot(sx, sy, "o", color=PALETTE[0], ms=9, label="start")
     for name in scenario.goals:
         gx, gy = floor.place(name)
         ax.plot(gx, gy, "*", color="gold", mec="black", ms=16)
         ax.annotate(name, (gx, gy), xytext=(5, 5), textcoords="offset points")
-    for _, action, pose in log.actions:
-        if action in ACTION_COLORS:
-            ax.plot(pose[0], pose[1], "s", color=ACTION_COLORS[action], ms=8)
-            ax.annotate(action, (pose[0], pose[1]), xytext=(4, -12), textcoords="offset points",
-                        color=ACTION_COLORS[action], fontweight="bold")
+    recoveries = [(action, pose) for _, action, pose in log.actions if action in RECOVERY_COLORS]
+    for k, (action, pose) in enumerate(recoveries):  # labels stacked: they happen in one place
+        ax.plot(pose[0], pose[1], "s", color=RECOVERY_COLORS[action], ms=8)
+        ax.annotate(action, (pose[0], pose[1]), xytext=(6, -14 - 11 * (k % 4)),
+                    textcoords="offset points", color=RECOVERY_COLORS[action], fontweight="bold")
     fired = [(s.t, s.component) for step in steps for s in step.symptoms]
     if fired and len(t):
         at = np.array([_pose_at(t, truth, when) for when, _ in fired])
@@ -78,30 +78,5 @@ def plot_run(run: BenchRun, path: str | Path) -> Path:
     ax.set_title(f"{scenario.name} (seed {run.seed}): {run.ending} in {run.duration:.0f} s")
     ax.legend(loc="lower right", fontsize=8)
 
-    belief = fig.add_subplot(grid[0, 1])
-    obs = fig.add_subplot(grid[1, 1], sharex=belief)
-    if steps:
-        ends = np.array([s.t_end for s in steps])
-        for component in steps[0].marginals:
-            values = [s.marginals[component] for s in steps]
-            belief.step(ends, values, where="post", label=component, lw=1.6)
-        for s in steps:
-            if s.action in ACTION_COLORS:
-                belief.axvspan(s.t_start, s.t_end, color=ACTION_COLORS[s.action], alpha=0.18)
-                belief.text((s.t_start + s.t_end) / 2, 1.02, s.action, ha="center", fontsize=8,
-                            color=ACTION_COLORS[s.action], transform=belief.get_xaxis_transform())
-        for row, name in enumerate(OBSERVATIONS):
-            times = [s.t_end for s in steps if name in s.observation.split("_")]
-            obs.plot(times, [row] * len(times), "|", ms=10, mew=2, color="crimson")
-    belief.set_ylim(-0.02, 1.0)
-    belief.set_ylabel("P(component)")
-    belief.legend(loc="upper left", ncol=4, fontsize=8)
-    belief.set_title("belief over the exception components", pad=16)
-    obs.set_yticks(range(len(OBSERVATIONS)), OBSERVATIONS)
-    obs.set_ylim(-0.5, len(OBSERVATIONS) - 0.5)
-    obs.set_xlabel("time (s)")
-    obs.set_ylabel("observed")
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    return out
+    belief_panels(fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1]), steps)
+    return save_figure(fig, path, dpi=110)
