@@ -127,3 +127,16 @@ def test_bad_requests_are_refused(corpus_dir) -> None:
         solve(model, time_limit=0)
     with pytest.raises(ConfigError, match="positive"):
         solve(model, precision=-1)
+
+
+def test_acting_by_the_vectors_earns_what_the_lower_bound_promises(corpus_dir) -> None:
+    from vigia.decision.alpha import AlphaVectorPolicy
+    from vigia.sim.events import CommonDraws
+    from vigia.sim.simulator import Simulator, Start
+
+    model = read_pomdp(corpus_dir / "hallway.pomdp")
+    found = solve(model, time_limit=3)
+    returns = Simulator(model, horizon=150).run(
+        AlphaVectorPolicy(model, found.alpha), Start("start", model.start, model.start),
+        CommonDraws(0, 2000))
+    assert returns.mean() + 3 * returns.std() / np.sqrt(len(returns)) >= found.lower

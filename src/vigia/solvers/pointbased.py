@@ -31,7 +31,7 @@ from vigia.model.pomdp import POMDP
 
 #: How many beliefs Perseus samples by random walks from the start belief.
 PERSEUS_BELIEFS = 1000
-#: Each bound is pruned when it has grown by this factor since its last pruning.
+#: The upper bound's points are pruned when they have grown by this factor since the last time.
 PRUNE_GROWTH = 2
 #: Below this fraction of non-zero entries, transition matrices are used in CSR form.
 SPARSE_DENSITY = 0.05
@@ -74,7 +74,6 @@ class PointBasedResult:
 
 
 Progress = Callable[[Bounds], None]
-Witness = tuple[np.ndarray, np.ndarray] | None
 
 
 class Dynamics:
@@ -136,20 +135,18 @@ def _grown(array: np.ndarray, size: int) -> np.ndarray:
 
 
 class LowerBound:
-    """Alpha vectors, grown by backups, each with its witness: the belief it was made for.
+    """Alpha vectors, grown by backups.
 
     Indices stay fixed until :meth:`compact`, which drops the vectors that a later one dominates
-    everywhere and those :meth:`prune` let go: the ones best at no witness belief.
+    everywhere. Nothing else is pruned: every vector's plan then continues with vectors of the
+    set (or better ones), so acting greedily by the set earns at least what it promises.
     """
 
-    def __init__(self, actions: np.ndarray, vectors: np.ndarray,
-                 witnesses: list[Witness] | None = None) -> None:
+    def __init__(self, actions: np.ndarray, vectors: np.ndarray) -> None:
         self.size = len(actions)
         self._actions = _grown(np.array(actions, dtype=np.int64), 64)
         self._vectors = _grown(np.array(vectors, dtype=np.float64), 64)
         self._dropped = np.zeros(len(self._actions), dtype=bool)
-        #: Per vector, its belief as (states, probabilities); None for the blind vectors.
-        self.witnesses: list[Witness] = [None] * self.size if witnesses is None else witnesses
 
     def __len__(self) -> int:
         return self.size
@@ -173,33 +170,18 @@ class LowerBound:
         best = np.argmax(scores, axis=1)
         return scores[np.arange(len(best)), best], best
 
-    def add(self, action: int, vector: np.ndarray, witness: np.ndarray) -> None:
+    def add(self, action: int, vector: np.ndarray) -> None:
         self._dropped[:self.size] |= np.all(self.vectors <= vector, axis=1)
-        self._actions = _grown(self._actions, self.size + 1)
-        self._vectors = _grown(self._vectors, self.size + 1)
-        self._dropped = _grown(self._dropped, self.size + 1)
+        self._actions, self._vectors, self._dropped = (
+            _grown(x, self.size + 1) for x in (self._actions, self._vectors, self._dropped))
         self._actions[self.size], self._vectors[self.size] = action, vector
         self._dropped[self.size] = False
-        support = np.flatnonzero(witness)
-        self.witnesses.append((support, witness[support]))
         self.size += 1
 
-    def prune(self) -> None:
-        """Let go of the vectors (but the blind ones) that are best at no witness belief."""
-        rows = [w for w in self.witnesses if w is not None]
-        beliefs = sp.csr_array(
-            (np.concatenate([p for _, p in rows]), np.concatenate([s for s, _ in rows]),
-             np.concatenate([[0], np.cumsum([len(s) for s, _ in rows])])),
-            shape=(len(rows), self.vectors.shape[1]))
-        keep = np.array([w is None for w in self.witnesses])
-        for lo in range(0, beliefs.shape[0], 256):
-            keep[np.argmax(beliefs[lo:lo + 256] @ self.vectors.T, axis=1)] = True
-        self._dropped[:self.size] |= ~keep
-
     def compact(self) -> None:
+        """Remove the dominated vectors; the indices of the others change."""
         keep = np.flatnonzero(~self._dropped[:self.size])
-        self.__init__(self.actions[keep], self.vectors[keep],  # type: ignore[misc]
-                      [self.witnesses[i] for i in keep])
+        self.__init__(self.actions[keep], self.vectors[keep])  # type: ignore[misc]
 
     def alpha(self) -> AlphaVectors:
         return AlphaVectors(self.actions.copy(), self.vectors.copy())
@@ -418,7 +400,7 @@ class _Backups:
         """Back up both bounds at the node."""
         a, vector = self.backup(node)
         if vector @ node.belief > self.lower.values(node.belief[None])[0][0] + 1e-12:
-            self.lower.add(a, vector, node.belief)
+            self.lower.add(a, vector)
 
 
 def _hsvi_trial(run: _Backups, start: np.ndarray, epsilon: float, deadline: float) -> None:
@@ -492,12 +474,11 @@ def _perseus_stage(run: _Backups, beliefs: np.ndarray, rng: np.random.Generator,
         action, vector = run.backup(run.expand(beliefs[i]))
         if vector @ beliefs[i] < target[i]:
             action, vector = int(old.actions[best_old[i]]), old.vectors[best_old[i]]
-        new.add(action, vector, beliefs[i])
+        new.add(action, vector)
         reached = np.maximum(reached, beliefs @ vector)
     else:
         run.lower = LowerBound(np.concatenate([old.actions, new.actions]),
-                               np.vstack([old.vectors, new.vectors]),
-                               old.witnesses + new.witnesses)
+                               np.vstack([old.vectors, new.vectors]))
     run.backup(run.expand(beliefs[0]))
 
 
@@ -578,18 +559,13 @@ def _solve(model: POMDP, solver: str, time_limit: float, precision: float,
 
     now = bounds()
     history.append(now)
-    prune_upper = prune_lower = 64
+    prune_upper = 64
     while now.gap > precision and time.perf_counter() < deadline:
         step(run, start, rng, deadline, now.gap)
         if len(run.upper) > prune_upper:
             run.upper.prune()
             prune_upper = PRUNE_GROWTH * max(len(run.upper), 32)
-        pruning = len(run.lower) > prune_lower
-        if pruning:
-            run.lower.prune()
         run.lower.compact()
-        if pruning:
-            prune_lower = PRUNE_GROWTH * max(len(run.lower), 32)
         now = bounds()
         history.append(now)
         if progress is not None:
