@@ -70,6 +70,11 @@ def test_bad_horizon_settings_are_errors(tiger_model, kwargs, message: str) -> N
         Simulator(tiger_model, **kwargs)
 
 
+def test_a_horizon_too_long_to_simulate_must_be_asked_for() -> None:
+    with pytest.raises(ConfigError, match=r"needs 1,\d{3},\d{3} steps .* give a horizon"):
+        horizon_for(0.99999, 10.0, 0.01)
+
+
 def test_discount_one_needs_a_horizon(make_random_model) -> None:
     model = make_random_model(1, discount=1.0)
     with pytest.raises(ConfigError, match="give a horizon"):

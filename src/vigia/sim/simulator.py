@@ -28,6 +28,8 @@ from vigia.sim.rewards import StepRewards
 
 #: Default bound on the discounted rest of an episode beyond the horizon.
 TAIL_TOLERANCE = 0.01
+#: The longest horizon chosen from a tolerance; longer ones must be asked for explicitly.
+MAX_HORIZON = 20_000
 #: Beliefs held at once (episodes x states); larger batches are run in chunks of blocks.
 BELIEF_BUDGET = 1 << 22
 #: The paper's two starting situations, the default of an evaluation.
@@ -75,7 +77,12 @@ def horizon_for(discount: float, max_abs_reward: float, tolerance: float) -> int
     bound = max_abs_reward / (1.0 - discount)
     if bound <= tolerance:
         return 1
-    return max(1, math.ceil(math.log(tolerance / bound) / math.log(discount)))
+    steps = max(1, math.ceil(math.log(tolerance / bound) / math.log(discount)))
+    if steps > MAX_HORIZON:
+        raise ConfigError(f"discount {discount} needs {steps:,} steps per episode for a tail "
+                          f"below {tolerance:g} (more than {MAX_HORIZON:,}): give a horizon "
+                          "(its tail bound is reported) or a larger tolerance")
+    return steps
 
 
 class Simulator:
