@@ -39,7 +39,8 @@ SPARSE_DENSITY = 0.05
 
 @dataclass(frozen=True)
 class Bounds:
-    """The bounds on the start belief's value at one moment of a run."""
+    """The bounds on the start belief's value at one moment of a run, after ``trials`` trials
+    (hsvi) or stages (perseus)."""
 
     seconds: float
     lower: float
