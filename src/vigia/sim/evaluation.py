@@ -32,7 +32,7 @@ from vigia.solvers.pointbased import Bounds, solve
 THRESHOLDS = (0.1, 0.3, 0.5, 0.7, 0.9)
 DEFAULT_EPISODES = 10_000
 SWEEP_EPISODES = 300
-POLICY_SECONDS = 10.0
+POLICY_SECONDS = 5.0
 #: ``CommonDraws`` streams: the full set and the threshold sweep never share a seed.
 _FULL, _SWEEP, _SOLVER = 0, 1, 2
 Z95 = 1.959963984540054
