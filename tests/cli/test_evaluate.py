@@ -61,6 +61,16 @@ def test_a_given_policy_is_used_instead_of_solving(corpus_dir, tmp_path, capsys)
     assert f"the alpha vectors of {tmp_path / 'tiger.alpha'}" in capsys.readouterr().out
 
 
+def test_a_policy_of_another_model_is_refused(corpus_dir, tmp_path, capsys) -> None:
+    tiger = load_model(corpus_dir / "tiger.95.pomdp")
+    write_alpha(solve(tiger, time_limit=0.5, rng=np.random.default_rng(0)).alpha,
+                tmp_path / "tiger.alpha")
+    assert main(["evaluate", "--policy", str(tmp_path / "tiger.alpha"), "--strategies", "POLICY",
+                 *FAST, "-o", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vigia evaluate: error:") and "128 states" in err
+
+
 @pytest.mark.parametrize(("args", "message"), [
     (["--policy", "no/such.alpha"], "cannot read the policy"),
     (["no/such/model.pomdp"], "cannot read the model"),
