@@ -47,7 +47,7 @@ class BehaviorSpec:
     help_delay: float = 20.0
     give_up_time: float = 1.0
     #: Follow Path, lost: how often the robot looks around for landmarks.
-    look_period: float = 20.0
+    look_period: float = 10.0
 
 
 class Behavior(ABC):
