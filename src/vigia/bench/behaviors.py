@@ -182,12 +182,12 @@ class MoveAway(Behavior):
 
     def __init__(self, world: BenchWorld) -> None:
         super().__init__(world)
-        self.origin = world.sim.pose
+        self.origin = world.nav.pose.copy()
         self.heading: float | None = None
 
     def command(self) -> Command:
         world, spec = self.world, self.spec
-        pose = world.sim.pose  # odometry over a metre is as good as the truth
+        pose = world.nav.pose
         backed = math.hypot(*(pose[:2] - self.origin[:2]))
         if self.heading is None:
             if backed < spec.back_off and self.elapsed < 2 * spec.back_off / 0.2:
