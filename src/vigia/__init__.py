@@ -15,6 +15,7 @@ from vigia.errors import (
     UnknownNameError,
     VigiaError,
 )
+from vigia.formats import load_model
 from vigia.model import POMDP, RewardRules, check_consistency, consistency_problems
 
 __version__ = "0.1.0"
@@ -32,4 +33,5 @@ __all__ = [
     "__version__",
     "check_consistency",
     "consistency_problems",
+    "load_model",
 ]

@@ -16,6 +16,8 @@ from vigia.model import POMDP
 if TYPE_CHECKING:
     from vigia.model.factored import FactoredModel
 
+__all__ = ["EMBEDDED", "load_factored", "load_model"]
+
 #: The names of the embedded models.
 EMBEDDED = ("robot",)
 
