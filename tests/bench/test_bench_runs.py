@@ -33,13 +33,24 @@ def test_blocked_corridor_takes_go_then_np_and_gets_there() -> None:
     assert any("EPM" in s.observation for s in before_go)  # the position monitor fired
 
 
-def test_invisible_obstacle_takes_ma_then_np_and_gets_there() -> None:
-    run = _run("invisible-obstacle", 2)
+@pytest.mark.parametrize("seed", [0, 2])
+def test_invisible_obstacle_takes_ma_then_np_and_gets_there(seed: int) -> None:
+    run = _run("invisible-obstacle", seed)  # no SH first: stopped at it is not a motor fault
     assert run.reached_goal
     assert run.recoveries == ["MA", "NP"]
     ma = run.actions.index("MA")
     assert any("EPS" in s.observation and "EPM" in s.observation
                for s in run.result.steps[:ma])  # stopped at it, then pushing in place
+
+
+def test_blocked_path_with_no_alternative_is_given_up() -> None:
+    run = _run("blocked-no-alternative", 0)
+    assert not run.reached_goal and run.ending == "GU"
+    assert run.recoveries[-2:] == ["NP", "GU"]
+    np_ = next(s for s in run.result.steps if s.action == "NP")
+    assert np_.outcome == frozenset()  # no route round the boxes: no ALT
+    assert [r.ended for r in run.world.nav.results] == ["abandoned"]
+    assert run.duration < load_scenario("blocked-no-alternative").time_limit / 2
 
 
 def test_lost_robot_relocalizes_and_arrives() -> None:

@@ -70,9 +70,10 @@ def test_the_comdp_policy_is_sane():
     model = robot_model()
     policy = value_iteration(model).policy
     act = {s: model.actions[policy[model.state_index(s)]] for s in
-           ("nominal", "HP", "NNP", "RT", "RT_PP", "NNP_PP", "LST", "NNA", "HP_NNA")}
+           ("nominal", "HP", "NNP", "RT", "RT_PP", "NNP_PP", "LST", "NNA", "HP_NNA", "NNP_NNA")}
     assert act == {"nominal": "FP", "HP": "SH", "NNP": "NP", "RT": "GO", "RT_PP": "MA",
-                   "NNP_PP": "NP", "LST": "RL", "NNA": "FP", "HP_NNA": "SH"}
+                   "NNP_PP": "NP", "LST": "RL", "NNA": "FP", "HP_NNA": "SH",
+                   "NNP_NNA": "GU"}  # blocked with no way round: the task cannot be done
 
 
 def test_mls_follows_the_path_while_nothing_fires():
