@@ -353,44 +353,37 @@ def _bulk(cur: Cursor, n: int, number: re.Pattern[str]) -> np.ndarray | None:
 
 def _probabilities(cur: Cursor, n: int, what: str) -> np.ndarray:
     """Exactly ``n`` probabilities (unsigned numbers) for ``what``."""
-    out = _bulk(cur, n, _PROBABILITIES)
-    if out is not None:
-        _no_more_numbers(cur, n, what)
-        return out
-    out = np.empty(n)
-    for k in range(n):
-        expected = _nth("probability", k, n, what)
-        token = cur.next(expected)
-        if not token.is_number:
-            raise cur.error(token, expected)
-        if token.text[0] == "-":
-            raise cur.error(token, "a probability from 0 to 1", "probabilities are not negative")
-        out[k] = float(token.text)
-    _no_more_numbers(cur, n, what)
-    return out
+    return _read_numbers(cur, n, what, signed=False)
 
 
 def _numbers(cur: Cursor, n: int, what: str) -> np.ndarray:
     """Exactly ``n`` numbers for ``what``, signs allowed (also apart: ``- 4``)."""
-    out = _bulk(cur, n, _NUMBERS)
-    if out is not None:
-        _no_more_numbers(cur, n, what)
-        return out
-    out = np.empty(n)
-    for k in range(n):
-        expected = _nth("number", k, n, what)
-        token = cur.next(expected)
-        sign = 1.0
-        if token.text in ("-", "+"):
-            sign = -1.0 if token.text == "-" else 1.0
-            token = cur.next(expected)
-            if token.text[0] in "+-":
-                raise cur.error(token, expected)
-        if not token.is_number:
-            raise cur.error(token, expected)
-        out[k] = sign * float(token.text)
+    return _read_numbers(cur, n, what, signed=True)
+
+
+def _read_numbers(cur: Cursor, n: int, what: str, *, signed: bool) -> np.ndarray:
+    """In bulk when every token is a plain number, else one by one with a located error."""
+    out = _bulk(cur, n, _NUMBERS if signed else _PROBABILITIES)
+    if out is None:
+        thing = "number" if signed else "probability"
+        out = np.array([_one_number(cur, _nth(thing, k, n, what), signed) for k in range(n)])
     _no_more_numbers(cur, n, what)
     return out
+
+
+def _one_number(cur: Cursor, expected: str, signed: bool) -> float:
+    token = cur.next(expected)
+    sign = 1.0
+    if signed and token.text in ("-", "+"):
+        sign = -1.0 if token.text == "-" else 1.0
+        token = cur.next(expected)
+        if token.text[0] in "+-":
+            raise cur.error(token, expected)
+    if not token.is_number:
+        raise cur.error(token, expected)
+    if not signed and token.text[0] == "-":
+        raise cur.error(token, "a probability from 0 to 1", "probabilities are not negative")
+    return sign * float(token.text)
 
 
 def _nth(thing: str, k: int, n: int, what: str) -> str:
