@@ -214,7 +214,7 @@ class BeliefUpdater:
         u = self._predict_one(belief, a)
         u *= self._columns[a * self.num_observations + z]
         total = u.sum()
-        if total > 0.0:
+        if 0.0 < total < np.inf:
             u /= total
             return u
         if not np.isfinite(total):
