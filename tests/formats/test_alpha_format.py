@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vigia.decision.alpha import AlphaVectors
-from vigia.errors import ParseError
+from vigia.errors import ParseError, VigiaError
 from vigia.formats.alpha import (
     dump_alpha,
     parse_alpha,
@@ -94,3 +94,20 @@ def test_malformed_sarsop_policies_name_the_place(text, line, expected) -> None:
     with pytest.raises(ParseError, match=expected) as caught:
         parse_sarsop_policy(text, "bad.policy")
     assert (caught.value.file, caught.value.line) == ("bad.policy", line)
+
+
+def test_unreadable_and_unwritable_policy_files_are_vigia_errors(tmp_path) -> None:
+    with pytest.raises(VigiaError, match=r"cannot read the policy .*none\.alpha: .*vigia solve"):
+        read_alpha(tmp_path / "none.alpha")
+    with pytest.raises(VigiaError, match=r"cannot read the policy .*none\.policy: .*pomdpsol"):
+        read_sarsop_policy(tmp_path / "none.policy")
+    alpha = AlphaVectors(np.array([0]), np.array([[1.0]]))
+    with pytest.raises(VigiaError, match=r"no/p\.alpha: cannot write it"):
+        write_alpha(alpha, tmp_path / "no" / "p.alpha")
+
+
+def test_a_binary_alpha_file_is_a_located_parse_error(tmp_path) -> None:
+    (tmp_path / "p.alpha").write_bytes(b"0\n1.5 \xff\xfe\n")
+    with pytest.raises(ParseError, match="expected a number") as caught:
+        read_alpha(tmp_path / "p.alpha")
+    assert (caught.value.line, caught.value.col) == (2, 5)

@@ -7,7 +7,6 @@ import json
 import sys
 from pathlib import Path
 
-from vigia.errors import ConfigError
 from vigia.formats import load_model
 from vigia.formats.alpha import read_alpha
 from vigia.sim.evaluation import (
@@ -55,14 +54,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     model = load_model(args.model)
-    policy = None
-    if args.policy is not None:
-        try:
-            policy = read_alpha(args.policy)
-        except OSError as error:
-            raise ConfigError(f"cannot read the policy {args.policy}: "
-                              f"{error.strerror or error}; write one with vigia solve MODEL -o "
-                              "FILE.alpha") from None
+    policy = None if args.policy is None else read_alpha(args.policy)
     found = evaluate(model, episodes=args.episodes, seed=args.seed, strategies=args.strategies,
                      starts=args.starts,
                      sweep_episodes=args.sweep_episodes, policy_seconds=args.policy_seconds,

@@ -18,7 +18,7 @@ from xml.parsers import expat
 import numpy as np
 
 from vigia.decision.alpha import AlphaVectors
-from vigia.errors import ParseError
+from vigia.errors import ParseError, VigiaError
 from vigia.formats.lexer import Token, tokenize
 
 _INDEX = re.compile(r"\+?\d+")
@@ -33,7 +33,12 @@ def dump_alpha(alpha: AlphaVectors) -> str:
 
 
 def write_alpha(alpha: AlphaVectors, path: str | Path) -> None:
-    Path(path).write_text(dump_alpha(alpha))
+    """Write ``alpha`` to ``path`` as :func:`dump_alpha` does."""
+    text = dump_alpha(alpha)
+    try:
+        Path(path).write_text(text, encoding="utf-8")
+    except OSError as error:
+        raise VigiaError(f"{path}: cannot write it: {error.strerror or error}") from None
 
 
 def parse_alpha(text: str, source: str = "<string>") -> AlphaVectors:
@@ -63,7 +68,17 @@ def parse_alpha(text: str, source: str = "<string>") -> AlphaVectors:
 
 
 def read_alpha(path: str | Path) -> AlphaVectors:
-    return parse_alpha(Path(path).read_text(), str(path))
+    """Read a ``.alpha`` file; bytes that are no UTF-8 end up in a located :class:`ParseError`."""
+    data = _read(path, "write one with vigia solve MODEL -o FILE.alpha")
+    return parse_alpha(data.decode("utf-8", errors="replace"), str(path))
+
+
+def _read(path: str | Path, hint: str) -> bytes:
+    try:
+        return Path(path).read_bytes()
+    except OSError as error:
+        raise VigiaError(f"cannot read the policy {path}: {error.strerror or error}; "
+                         f"{hint}") from None
 
 
 def _error(source: str, token: Token, expected: str, found: str | None = None) -> ParseError:
@@ -191,4 +206,4 @@ def parse_sarsop_policy(text: str | bytes, source: str = "<string>") -> AlphaVec
 
 
 def read_sarsop_policy(path: str | Path) -> AlphaVectors:
-    return parse_sarsop_policy(Path(path).read_bytes(), str(path))
+    return parse_sarsop_policy(_read(path, "pomdpsol writes it with --output"), str(path))
