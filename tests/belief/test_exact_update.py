@@ -99,10 +99,9 @@ def test_non_finite_belief_is_an_error():
     bad = np.full(model.num_states, np.nan)
     with pytest.raises(VigiaError, match="non-finite"):
         updater.update(bad, 0, 0)
-    infinite = np.zeros(model.num_states)
-    infinite[0] = np.inf
-    with np.errstate(invalid="ignore"), pytest.raises(VigiaError, match="non-finite"):
-        updater.update(infinite, 0, 0)  # inf * 0 in the product: was NaN, returned silently
+    dense = BeliefUpdater(impossible_case()[0])  # a1 has no zeros: the sum is inf, not NaN
+    with pytest.raises(VigiaError, match="non-finite"):
+        dense.update(np.array([np.inf, 0.0]), 1, 0)
     with pytest.raises(VigiaError, match="belief 1 of the batch has non-finite"):
         updater.update_batch(np.vstack([model.start, bad]), np.zeros(2), np.zeros(2))
 
