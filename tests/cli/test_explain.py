@@ -94,3 +94,13 @@ def test_script_errors_are_messages_with_status_2(tmp_path, capsys, text, messag
 def test_an_unknown_script_name_says_which_ship(capsys):
     assert main(["explain", "blocked-coridor"]) == 2
     assert "did you mean 'blocked-corridor'" in capsys.readouterr().err
+
+
+def test_an_observation_the_belief_rules_out_is_a_message(tmp_path, capsys):
+    model, script = tmp_path / "m.pomdp", tmp_path / "s.toml"
+    model.write_text("discount: 0.9\nstates: nominal X\nactions: go\nobservations: none X\n"
+                     "start: 1 0\nT: go identity\nO: go\n1 0\n0 1\nR: go : * : * : * 1\n")
+    script.write_text('steps = 1\n[phases.a]\ngo = "X"\n')  # go can see X, but not from nominal
+    assert main(["explain", str(script), "--model", str(model)]) == 2
+    err = capsys.readouterr().err
+    assert "script s, step 1, phase a: " in err and "'X' has probability 0" in err
