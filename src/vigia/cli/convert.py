@@ -19,8 +19,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    model = load_model(args.input)
-    write_pomdp(model, args.output)
-    print(f"wrote {args.output}: {model.num_states} states, {model.num_actions} actions, "
-          f"{model.num_observations} observations, {len(model.rewards)} reward entries")
+    convert(args.input, args.output)
     return 0
+
+
+def convert(spec: str, out: Path) -> None:
+    """Write the model ``spec`` names to ``out`` as a normalized .POMDP, and say what it holds
+    (``vigia model export`` too)."""
+    model = load_model(spec)
+    write_pomdp(model, out)
+    print(f"wrote {out}: {model.num_states} states, {model.num_actions} actions, "
+          f"{model.num_observations} observations, {len(model.rewards)} reward entries")

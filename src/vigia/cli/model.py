@@ -6,6 +6,7 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
+from vigia.cli.convert import convert
 from vigia.formats import load_factored, load_model
 from vigia.model import POMDP
 from vigia.model.factored import Component, FactoredModel
@@ -31,12 +32,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.model_command == "export":
-        from vigia.formats.cassandra import write_pomdp
-
-        model = load_model(args.model)
-        write_pomdp(model, args.out)
-        print(f"wrote {args.out}: {model.num_states} states, {model.num_actions} actions, "
-              f"{model.num_observations} observations")
+        convert(args.model, args.out)
         return 0
     factored = load_factored(args.model)
     model = load_model(args.model) if factored is None else factored.compile()
