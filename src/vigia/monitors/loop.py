@@ -36,22 +36,22 @@ class LoopMonitor(Monitor):
     memory: float = parameter(50.0)
 
     def _reset(self) -> None:
-        self._points: list[tuple[float, float, float, float]] = []  # (travel, x, y, t)
+        #: Rows (travel, x, y, t), travel increasing; an array, as every sample searches it.
+        self._points = np.empty((0, 4))
         self._goal: tuple[float, float] | None = None
 
     def _check(self, s: Telemetry) -> Symptom | None:
         if s.goal != self._goal:
-            self._points, self._goal = [], s.goal
-        if not self._points:
-            self._points.append((0.0, s.x, s.y, s.t))
+            self._points, self._goal = np.empty((0, 4)), s.goal
+        if not len(self._points):
+            self._points = np.array([[0.0, s.x, s.y, s.t]])
             return None
         last = self._points[-1]
         travelled = last[0] + math.hypot(s.x - last[1], s.y - last[2])
         if travelled - last[0] >= self.spacing:
-            self._points.append((travelled, s.x, s.y, s.t))
-            while travelled - self._points[0][0] > self.memory:
-                self._points.pop(0)
-        trail = np.array(self._points)
+            kept = self._points[travelled - self._points[:, 0] <= self.memory]
+            self._points = np.concatenate((kept, [[travelled, s.x, s.y, s.t]]))
+        trail = self._points
         old = trail[trail[:, 0] <= travelled - self.travel]
         if not len(old):
             return None
