@@ -7,7 +7,7 @@ import pytest
 
 from vigia.decision import make_decisor
 from vigia.decision.alpha import AlphaVectorPolicy, AlphaVectors
-from vigia.errors import ModelError
+from vigia.errors import ModelError, VigiaError
 from vigia.model.pomdp import POMDP, RewardRules
 
 
@@ -50,6 +50,14 @@ def test_vectors_must_fit_the_model() -> None:
                           AlphaVectors(np.array([0]), np.zeros((1, 2))))
     with pytest.raises(ModelError, match="names action 2 but <two> has only 2 actions"):
         AlphaVectorPolicy(two_state_model(actions=2), VECTORS)
+
+
+def test_beliefs_of_the_wrong_shape_are_refused() -> None:
+    policy = AlphaVectorPolicy(two_state_model(), VECTORS)
+    with pytest.raises(VigiaError, match=r"shape \(3,\), expected \(S,\) with S=2"):
+        policy.decide(np.ones(3) / 3)
+    with pytest.raises(VigiaError, match=r"shape \(2,\), expected \(B, S\)"):
+        policy.decide_batch(np.array([0.5, 0.5]))
 
 
 def test_decide_explains_the_winner_and_the_best_other_action() -> None:

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from vigia.belief import as_beliefs
 from vigia.decision.base import Decision, Decisor
 from vigia.errors import ModelError
 
@@ -71,7 +72,7 @@ class AlphaVectorPolicy(Decisor):
         self.alpha = alpha
 
     def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
-        values = self.alpha.vectors @ belief
+        values = self.alpha.vectors @ as_beliefs(belief, self.model.num_states, 1)
         best = int(np.argmax(values))
         action = int(self.alpha.actions[best])
         names = self.model.actions
@@ -89,4 +90,5 @@ class AlphaVectorPolicy(Decisor):
     def decide_batch(
         self, beliefs: np.ndarray, true_states: np.ndarray | None = None
     ) -> np.ndarray:
+        beliefs = as_beliefs(beliefs, self.model.num_states, 2)
         return self.alpha.actions[np.argmax(beliefs @ self.alpha.vectors.T, axis=1)]
