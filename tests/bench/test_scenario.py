@@ -44,6 +44,11 @@ def _write(tmp_path: Path, body: str) -> str:
     ("[[obstacles]]\nbox = [1, 1, 0, 2]\n", "obstacles[0].box must be [x0, y0, x1, y1]"),
     ("time_limit = -5\n", "time_limit must be a number from 0"),
     ("[expect]\nends = 'home'\n", "expect.ends must be one of reached, GU"),
+    ("[expect]\nactons = ['NP']\n", "unknown key expect.actons (did you mean 'actions'?)"),
+    ("[[faults]]\nkind = 'motor'\nat = 1.0\nfacter = 0.5\n",
+     "unknown key faults[0].facter (did you mean 'factor'?)"),
+    ("[[obstacles]]\nbox = [1, 1, 2, 2]\nvisibel = false\n",
+     "unknown key obstacles[0].visibel (did you mean 'visible'?)"),
     ("[monitors.EPS]\nradius = 0.3\n", None),
 ])
 def test_bad_keys_are_named(tmp_path: Path, body: str, message: str | None) -> None:

@@ -14,6 +14,7 @@ import dataclasses
 import math
 import re
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -128,10 +129,7 @@ def load_scenario(name: str) -> Scenario:
 
 
 def _scenario(name: str, table: dict[str, Any], source: str, folder: Path) -> Scenario:
-    for key in table:
-        if key not in _TOP_KEYS:
-            raise ConfigError(f"unknown key {key!r}{did_you_mean(key, _TOP_KEYS)}; "
-                              f"known: {', '.join(_TOP_KEYS)}")
+    _check_keys(table, _TOP_KEYS)
     floor_name = _get(table, "floor", str, "office")
     floor_file = folder / f"{floor_name}.map"
     if not floor_file.is_file():
@@ -149,13 +147,11 @@ def _scenario(name: str, table: dict[str, Any], source: str, folder: Path) -> Sc
     heading = math.radians(_number(table, "heading", 0.0, low=-360.0, high=360.0))
     obstacles = tuple(_obstacle(o, i) for i, o in enumerate(_get(table, "obstacles", list, [])))
     faults = tuple(_fault(f, i, floor) for i, f in enumerate(_get(table, "faults", list, [])))
-    expect_table = dict(_get(table, "expect", dict, {}))
+    expect_table = _get(table, "expect", dict, {})
+    _check_keys(expect_table, ("ends", "actions"), "expect.")
     expect = Expectation(
         ends=_choice(expect_table, "ends", ENDINGS, "reached", "expect."),
         actions=tuple(_get(expect_table, "actions", list, [], "expect.")))
-    unknown = set(expect_table) - {"ends", "actions"}
-    if unknown:
-        raise ConfigError(f"unknown key expect.{sorted(unknown)[0]}; known: ends, actions")
     return Scenario(
         name=name,
         description=_get(table, "description", str, ""),
@@ -189,6 +185,20 @@ def _supervision_config(table: dict[str, Any]) -> dict[str, Any]:
             else:
                 body[key] = value
     return merged
+
+
+def _check_keys(table: dict[str, Any], known: Sequence[str], prefix: str = "") -> None:
+    """Refuse a key of ``table`` not in ``known`` (a misspelt one would be silently ignored)."""
+    for key in table:
+        if key not in known:
+            shown = f"{prefix}{key}" if prefix else repr(key)
+            raise ConfigError(f"unknown key {shown}{did_you_mean(key, known)}; "
+                              f"known: {', '.join(known)}")
+
+
+def _field_names(spec: Any) -> list[str]:
+    """The fields of a dataclass (or of its instance): the keys its table may have."""
+    return [f.name for f in dataclasses.fields(spec)]
 
 
 def _get(table: dict[str, Any], key: str, kind: type, default: Any = None,
@@ -227,6 +237,7 @@ def _obstacle(table: Any, index: int) -> Obstacle:
     prefix = f"obstacles[{index}]."
     if not isinstance(table, dict):
         raise ConfigError(f"obstacles[{index}] must be a table")
+    _check_keys(table, _field_names(Obstacle), prefix)
     box = _get(table, "box", list, prefix=prefix)
     if len(box) != 4 or not all(isinstance(v, int | float) for v in box) \
             or not (box[0] < box[2] and box[1] < box[3]):
@@ -240,6 +251,7 @@ def _fault(table: Any, index: int, floor: Floor) -> Fault:
     prefix = f"faults[{index}]."
     if not isinstance(table, dict):
         raise ConfigError(f"faults[{index}] must be a table")
+    _check_keys(table, _field_names(Fault), prefix)
     kind = _choice(table, "kind", FAULT_KINDS, "", prefix)
     fault = Fault(kind, _number(table, "at", prefix=prefix),
                   factor=_number(table, "factor", 1.0, high=1.0, prefix=prefix),
@@ -258,12 +270,9 @@ def _fault(table: Any, index: int, floor: Floor) -> Fault:
 def _override(default: Any, table: dict[str, Any], section: str) -> Any:
     """``default`` (a dataclass) with the numbers of ``[section]`` put in, each checked."""
     body = _get(table, section, dict, {})
-    names = [f.name for f in dataclasses.fields(default)]
+    _check_keys(body, _field_names(default), f"{section}.")
     changes: dict[str, Any] = {}
     for key, value in body.items():
-        if key not in names:
-            raise ConfigError(f"unknown key {section}.{key}{did_you_mean(key, names)}; "
-                              f"known: {', '.join(names)}")
         current = getattr(default, key)
         if isinstance(current, tuple):
             if not isinstance(value, list) or len(value) != len(current) or not all(
