@@ -43,6 +43,7 @@ def _write(tmp_path: Path, body: str) -> str:
     ("[[faults]]\nkind = 'kidnap'\nat = 1.0\nplace = 'z'\n", "faults[0].place: unknown place"),
     ("[[obstacles]]\nbox = [1, 1, 0, 2]\n", "obstacles[0].box must be [x0, y0, x1, y1]"),
     ("time_limit = -5\n", "time_limit must be a number from 0"),
+    ("step_time = 0\n", "step_time must be a number from 0.001 to 1"),
     ("[expect]\nends = 'home'\n", "expect.ends must be one of reached, GU"),
     ("[expect]\nactons = ['NP']\n", "unknown key expect.actons (did you mean 'actions'?)"),
     ("[[faults]]\nkind = 'motor'\nat = 1.0\nfacter = 0.5\n",
@@ -59,6 +60,13 @@ def test_bad_keys_are_named(tmp_path: Path, body: str, message: str | None) -> N
     with pytest.raises(ConfigError) as error:
         load_scenario(path)
     assert str(error.value).startswith(path) and message in str(error.value)
+
+
+def test_goals_must_be_place_letters(tmp_path: Path) -> None:
+    path = _write(tmp_path, "")
+    Path(path).write_text('floor = "office"\nstart = "a"\ngoals = [3]\n')
+    with pytest.raises(ConfigError, match=r"goals must be a non-empty list of place letters"):
+        load_scenario(path)
 
 
 def test_bad_toml_names_line_and_column(tmp_path: Path) -> None:

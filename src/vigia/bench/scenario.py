@@ -135,15 +135,15 @@ def _scenario(name: str, table: dict[str, Any], source: str, folder: Path) -> Sc
     if not floor_file.is_file():
         raise ConfigError(f"floor {floor_name!r}: there is no {floor_file.name} beside the file")
     floor = read_floor(floor_file)
+    goals = tuple(_get(table, "goals", list))
+    if not goals or not all(isinstance(g, str) for g in goals):
+        raise ConfigError(f"goals must be a non-empty list of place letters, got {list(goals)!r}")
     try:
         start = floor.place(_get(table, "start", str))
-        goals = tuple(_get(table, "goals", list))
         for goal in goals:
             floor.place(goal)
     except UnknownNameError as error:
         raise ConfigError(str(error)) from None
-    if not goals or not all(isinstance(g, str) for g in goals):
-        raise ConfigError("goals must be a non-empty list of place letters")
     heading = math.radians(_number(table, "heading", 0.0, low=-360.0, high=360.0))
     obstacles = tuple(_obstacle(o, i) for i, o in enumerate(_get(table, "obstacles", list, [])))
     faults = tuple(_fault(f, i, floor) for i, f in enumerate(_get(table, "faults", list, [])))
@@ -161,7 +161,7 @@ def _scenario(name: str, table: dict[str, Any], source: str, folder: Path) -> Sc
         obstacles=obstacles,
         faults=faults,
         time_limit=_number(table, "time_limit", 300.0),
-        step_time=_number(table, "step_time", 0.1, high=1.0),
+        step_time=_number(table, "step_time", 0.1, low=0.001, high=1.0),
         robot=_override(RobotSpec(), table, "robot"),
         localization=_override(LocalizationSpec(), table, "localization"),
         controller=_override(ControllerSpec(), table, "controller"),
