@@ -39,6 +39,14 @@ def load_factored(spec: str | Path | None = None) -> FactoredModel | None:
     return parse_factored(text, source=str(path)) if is_factored(text) else None
 
 
+def write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` (UTF-8); a path that cannot be written is a VigiaError."""
+    try:
+        Path(path).write_text(text, encoding="utf-8")
+    except OSError as error:
+        raise VigiaError(f"{path}: cannot write it: {error.strerror or error}") from None
+
+
 def load_model(spec: str | Path | None = None) -> POMDP:
     """The model ``spec`` names: ``None`` or ``"robot"`` (the embedded robot model), or a file."""
     factored = load_factored(spec)

@@ -19,6 +19,7 @@ import numpy as np
 
 from vigia.decision.alpha import AlphaVectors
 from vigia.errors import ParseError, VigiaError
+from vigia.formats import write_text
 from vigia.formats.lexer import Token, tokenize
 
 _INDEX = re.compile(r"\+?\d+")
@@ -34,11 +35,7 @@ def dump_alpha(alpha: AlphaVectors) -> str:
 
 def write_alpha(alpha: AlphaVectors, path: str | Path) -> None:
     """Write ``alpha`` to ``path`` as :func:`dump_alpha` does."""
-    text = dump_alpha(alpha)
-    try:
-        Path(path).write_text(text, encoding="utf-8")
-    except OSError as error:
-        raise VigiaError(f"{path}: cannot write it: {error.strerror or error}") from None
+    write_text(path, dump_alpha(alpha))
 
 
 def parse_alpha(text: str, source: str = "<string>") -> AlphaVectors:

@@ -31,6 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from vigia.errors import MemoryBudgetError, ModelError, ParseError, VigiaError, did_you_mean
+from vigia.formats import write_text
 from vigia.formats.lexer import Cursor, Token, normalize_newlines, tokenize, tokenize_line
 from vigia.model.pomdp import (
     DENSE_LIMIT,
@@ -796,11 +797,7 @@ def dump_pomdp(model: POMDP) -> str:
 
 def write_pomdp(model: POMDP, path: str | Path) -> None:
     """Write ``model`` to ``path`` as :func:`dump_pomdp` does."""
-    text = dump_pomdp(model)
-    try:
-        Path(path).write_text(text, encoding="utf-8")
-    except OSError as error:
-        raise VigiaError(f"{path}: cannot write it: {error.strerror or error}") from None
+    write_text(path, dump_pomdp(model))
 
 
 def _declaration(names: tuple[str, ...], kind: str, source: str) -> str:
