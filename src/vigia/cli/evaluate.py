@@ -21,6 +21,11 @@ HELP = "compare every decision strategy on a model by simulation (the paper's Fi
 FIGURE = "figure3.png"
 
 
+def _names(text: str) -> list[str]:
+    """A comma-separated list of names, e.g. ``MLS, QMDP``."""
+    return [name.strip() for name in text.split(",")]
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", nargs="?", default="robot",
                         help="a .POMDP or factored model file, or 'robot' (default)")
@@ -31,9 +36,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="print a JSON object (its 'results' are the table's rows)")
     parser.add_argument("-o", "--out", type=Path, default=Path("evaluation"),
                         help=f"folder for {FIGURE} (default ./evaluation)")
-    parser.add_argument("--strategies", type=lambda s: [n.strip() for n in s.split(",")],
+    parser.add_argument("--strategies", type=_names,
                         help="comma-separated strategies to run (default all)")
-    parser.add_argument("--starts", type=lambda s: [n.strip() for n in s.split(",")],
+    parser.add_argument("--starts", type=_names,
                         default=list(START_NAMES),
                         help="comma-separated starts: nominal, random (the default: the "
                              "paper's) and model (state and belief from the model's start)")
