@@ -91,7 +91,8 @@ class _Step:
 
     index: int
     action: str
-    tick_start: int
+    #: The tick at which an FP step's period ends, or a recovery action's time limit.
+    last_tick: int
     t_start: float
     samples: list[Telemetry] = field(default_factory=list)
     symptoms: dict[str, Symptom] = field(default_factory=dict)  # first firing per monitor
@@ -208,7 +209,8 @@ class Supervisor:
 
     def _start(self, index: int, action: str, tick: int, t: float, *, previous: str | None,
                active: list[Monitor]) -> _Step:
-        step = _Step(index, action, tick, t)
+        limit = self.config.fp_step if action == FOLLOW_PATH else self.config.timeout(action)
+        step = _Step(index, action, tick + self.config.ticks(limit), t)
         if action == FOLLOW_PATH and previous not in (None, FOLLOW_PATH):
             for m in active:
                 m.reset()
@@ -218,21 +220,20 @@ class Supervisor:
     def _advance(self, step: _Step, tick: int, new: list[Telemetry], active: list[Monitor],
                  finished: bool) -> tuple[str | None, ActionOutcome]:
         """Run this tick's work for ``step``; how the step ended (``None`` while it runs)."""
-        cfg = self.config
-        elapsed = tick - step.tick_start
         if step.action == FOLLOW_PATH:
             self._monitor(step, new, active)
             if finished:
                 return "finished", ActionOutcome()
-            return ("period" if elapsed >= cfg.ticks(cfg.fp_step) else None), ActionOutcome()
+            return ("period" if tick >= step.last_tick else None), ActionOutcome()
         outcome = self._adapter("poll_outcome")
         if outcome is not None:
             return "outcome", outcome
         if finished:
             return "finished", ActionOutcome()
-        if elapsed >= cfg.ticks(cfg.timeout(step.action)):
+        if tick >= step.last_tick:
             self._adapter("stop")
-            return "timeout", ActionOutcome(note=f"no outcome in {cfg.timeout(step.action):g} s")
+            return "timeout", ActionOutcome(
+                note=f"no outcome in {self.config.timeout(step.action):g} s")
         return None, ActionOutcome()
 
     def _monitor(self, step: _Step, new: list[Telemetry], active: list[Monitor]) -> None:
