@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from vigia.cli import main
 from vigia.formats.cassandra import read_pomdp
+from vigia.model.pomdp import differences
 from vigia.model.robot import robot_model
 
 
@@ -37,12 +36,7 @@ def test_export_writes_a_plain_pomdp_that_reads_back_identical(tmp_path, capsys)
     text = out.read_text()
     assert "states: nominal NNP HP NNP_HP RT" in text
     assert "observations: none EPS EPM EPS_EPM LD" in text
-    back, model = read_pomdp(out), robot_model()
-    assert back.states == model.states and back.observations == model.observations
-    for a in range(model.num_actions):
-        np.testing.assert_array_equal(back.dense_T(a), model.dense_T(a))
-        np.testing.assert_array_equal(back.dense_O(a), model.dense_O(a))
-    assert back.rewards.same_as(model.rewards)
+    assert differences(robot_model(), read_pomdp(out)) == []
 
 
 def test_errors_are_messages_with_status_2(tmp_path, capsys):

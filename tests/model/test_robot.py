@@ -12,7 +12,7 @@ from vigia.formats import load_model
 from vigia.formats.cassandra import read_pomdp, write_pomdp
 from vigia.formats.lexer import tokenize
 from vigia.model.joint import observation_components
-from vigia.model.pomdp import consistency_problems
+from vigia.model.pomdp import consistency_problems, differences
 from vigia.model.robot import robot_factored, robot_model, robot_text
 from vigia.solvers.mdp import value_iteration
 
@@ -126,14 +126,7 @@ def test_export_reads_back_identical(tmp_path):
     path = tmp_path / "robot.POMDP"
     write_pomdp(model, path)
     back = read_pomdp(path)
-    assert (back.states, back.actions, back.observations) == (
-        model.states, model.actions, model.observations)
-    assert back.discount == model.discount
-    np.testing.assert_array_equal(back.start, model.start)
-    for a in range(model.num_actions):
-        np.testing.assert_array_equal(back.dense_T(a), model.dense_T(a))
-        np.testing.assert_array_equal(back.dense_O(a), model.dense_O(a))
-    assert back.rewards.same_as(model.rewards)
+    assert differences(model, back) == []
     np.testing.assert_array_equal(back.R, model.R)
 
 
