@@ -7,7 +7,9 @@ import pytest
 
 from vigia.bench.runner import BenchRun, run_scenario
 from vigia.bench.scenario import load_scenario
+from vigia.bench.world import BenchWorld
 from vigia.model.robot import robot_model
+from vigia.supervisor import AdapterError
 
 
 def _run(name: str, seed: int) -> BenchRun:
@@ -80,3 +82,14 @@ def test_runs_are_deterministic_per_seed() -> None:
     a, b = _run("blocked-corridor", 5), _run("blocked-corridor", 5)
     assert a.actions == b.actions
     assert np.array_equal(np.array(a.world.log.truth), np.array(b.world.log.truth))
+
+
+def test_a_failing_bench_is_an_adapter_error_not_a_scored_run(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(self: BenchWorld) -> None:
+        raise RuntimeError("the simulator broke")
+
+    monkeypatch.setattr(BenchWorld, "step", broken)
+    with pytest.raises(AdapterError, match=r"nominal\.toml: adapter \w+\(\) raised RuntimeError: "
+                                           r"the simulator broke"):
+        _run("nominal", 0)

@@ -14,7 +14,7 @@ from vigia.bench.world import BenchWorld
 from vigia.decision import Decisor
 from vigia.model import POMDP
 from vigia.monitors import build_monitors
-from vigia.supervisor import SimulatedClock, Sink
+from vigia.supervisor import AdapterError, SimulatedClock, Sink, StopReason
 from vigia.supervisor.config import SupervisorConfig
 from vigia.supervisor.loop import RunResult, Supervisor
 
@@ -74,7 +74,8 @@ class BenchRun:
 
 def run_scenario(scenario: Scenario, model: POMDP, *, seed: int | None = 0,
                  decisor: Decisor | None = None, sinks: Iterable[Sink] = ()) -> BenchRun:
-    """Supervise ``scenario`` with ``model`` and the scenario's monitors and settings."""
+    """Supervise ``scenario`` with ``model`` and the scenario's monitors and settings; the
+    bench failing (an action it does not have, a simulator error) raises :class:`AdapterError`."""
     clock = SimulatedClock()
     adapter = BenchAdapter(scenario, clock)
     supervisor = Supervisor(
@@ -83,4 +84,6 @@ def run_scenario(scenario: Scenario, model: POMDP, *, seed: int | None = 0,
         monitors=build_monitors(scenario.config, scenario.source),
         decisor=decisor, sinks=sinks)
     result = supervisor.run(seed=seed, duration=scenario.time_limit)
+    if result.reason is StopReason.ADAPTER_ERROR:  # a run cut short has no ending to score
+        raise AdapterError(f"{scenario.source}: {result.message}")
     return BenchRun(scenario, seed, result, adapter.world)
