@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from vigia.monitors import build_monitors, read_config
     from vigia.plots.replay import plot_replay
     from vigia.ros import Topics, read_bag, recorded_setup, replay
-    from vigia.supervisor import JsonlTrace, SupervisorConfig
+    from vigia.supervisor import FOLLOW_PATH, JsonlTrace, StopReason, SupervisorConfig
 
     recording = read_bag(args.bag, topics=Topics(args.odom, args.cmd_vel, args.plan, args.goal,
                                                     args.pose),
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
         "bag": str(args.bag),
         "actions": result.actions,
         "recommendations": [{"t": round(t, 4), "action": a} for t, a in adapter.commands
-                            if a != "FP"],
+                            if a != FOLLOW_PATH],
         "symptoms": [y.as_json() for s in result.steps for y in s.symptoms],
         "observations": [s.observation for s in result.steps],
         "steps": len(result.steps),
@@ -116,4 +116,4 @@ def run(args: argparse.Namespace) -> int:
         print(f"{name}: {len(recording.samples)} samples, {result.duration:.1f} s, "
               f"{len(summary['symptoms'])} symptoms; recommended: {recs}")  # type: ignore[arg-type]
         print(f"trace {summary['trace']}, figure {figure}")
-    return 0 if result.reason.value != "adapter_error" else 1
+    return 1 if result.reason is StopReason.ADAPTER_ERROR else 0
