@@ -10,7 +10,7 @@ import pytest
 from vigia.decision import make_decisor
 from vigia.errors import ConfigError
 from vigia.formats import load_model
-from vigia.sim.baselines import ConstantAction
+from vigia.sim.baselines import ConstantAction, ObservingDecisor
 from vigia.sim.events import BLOCK, CommonDraws
 from vigia.sim.simulator import Simulator, horizon_for, standard_starts
 from vigia.solvers.pointbased import solve
@@ -44,6 +44,36 @@ def test_returns_do_not_depend_on_how_episodes_are_chunked(tiger_model) -> None:
     sim._chunk_blocks = 1
     assert np.array_equal(together, sim.run(decisor, start, draws))
     assert np.array_equal(together[:BLOCK], sim.run(decisor, start, CommonDraws(2, BLOCK)))
+
+
+def test_an_observing_decisor_that_reads_beliefs_gets_one_row_per_episode(tiger_model) -> None:
+    """Episodes that share a belief are decided together, except for a decisor with memory per
+    episode: it gets every episode's belief, and acts as the same decisor without memory."""
+    inner = make_decisor("QMDP", tiger_model)
+
+    class Observing(ObservingDecisor):
+        name = "QMDP+"
+
+        def decide(self, belief, true_state=None):
+            return inner.decide(belief, true_state)
+
+        def decide_batch(self, beliefs, true_states=None):
+            assert len(beliefs) == self.size == len(true_states)
+            return inner.decide_batch(beliefs)
+
+        def start_batch(self, size: int) -> None:
+            self.size, self.seen = size, 0
+
+        def observe_batch(self, actions, observations) -> None:
+            assert actions.shape == observations.shape == (self.size,)
+            self.seen += 1
+
+    sim = Simulator(tiger_model, horizon=20)
+    start = standard_starts(tiger_model)["random"]
+    draws = CommonDraws(7, 300)
+    observing = Observing()
+    assert np.array_equal(sim.run(observing, start, draws), sim.run(inner, start, draws))
+    assert observing.seen == 20
 
 
 @pytest.mark.parametrize(("discount", "max_abs", "tolerance"),
