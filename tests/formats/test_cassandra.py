@@ -7,7 +7,6 @@ import pytest
 import scipy.sparse as sp
 
 from vigia.errors import MemoryBudgetError, ModelError, ParseError, VigiaError
-from vigia.formats import cassandra
 from vigia.formats.cassandra import dump_pomdp, parse_pomdp, read_pomdp, write_pomdp
 from vigia.model import WILDCARD as W
 from vigia.model.pomdp import differences
@@ -213,14 +212,6 @@ def test_memory_budget_refuses_before_allocating():
     with pytest.raises(MemoryBudgetError, match=r"T entries expand to 4,000,000 numbers"):
         parse_pomdp("discount: 0.9\nstates: 2000\nactions: 1\nobservations: 1\n"
                     "T: 0 : * : * 0.5\n", memory_budget=10**8)
-
-
-def test_default_memory_budget_is_half_the_memory(monkeypatch):
-    pages = {"SC_PAGE_SIZE": 4096, "SC_PHYS_PAGES": 1000}
-    monkeypatch.setattr(cassandra.os, "sysconf", pages.__getitem__)
-    assert cassandra.default_memory_budget() == 4096 * 500
-    monkeypatch.delattr(cassandra.os, "sysconf")  # a platform without sysconf
-    assert cassandra.default_memory_budget() == 8 << 30
 
 
 # --------------------------------------------------------------------------- errors

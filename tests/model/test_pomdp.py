@@ -3,8 +3,8 @@ import pytest
 import scipy.sparse as sp
 
 from vigia.errors import ModelError, UnknownNameError
-from vigia.model import POMDP, WILDCARD, RewardRules, check_consistency, choose_storage
-from vigia.model.pomdp import differences
+from vigia.model import POMDP, WILDCARD, RewardRules, check_consistency, choose_storage, pomdp
+from vigia.model.pomdp import default_memory_budget, differences
 
 W = WILDCARD
 
@@ -49,3 +49,11 @@ def test_differences_name_what_differs():
     renamed = POMDP(("x", "y"), base.actions, base.observations, base.discount, base.start,
                     base.T, base.O, base.rewards)
     assert differences(base, renamed) == ["states differ"]
+
+
+def test_default_memory_budget_is_half_the_memory(monkeypatch):
+    pages = {"SC_PAGE_SIZE": 4096, "SC_PHYS_PAGES": 1000}
+    monkeypatch.setattr(pomdp.os, "sysconf", pages.__getitem__)
+    assert default_memory_budget() == 4096 * 500
+    monkeypatch.delattr(pomdp.os, "sysconf")  # a platform without sysconf
+    assert default_memory_budget() == 8 << 30

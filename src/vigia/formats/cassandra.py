@@ -18,7 +18,6 @@ to it as the ``T``, ``O`` or ``R`` it starts with, which ends that statement as 
 
 from __future__ import annotations
 
-import os
 import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -43,6 +42,7 @@ from vigia.model.pomdp import (
     Storage,
     check_consistency,
     choose_storage,
+    default_memory_budget,
 )
 
 #: The reserved words of pomdp-solve's scanner; none of them can be a name.
@@ -86,14 +86,6 @@ _O_FIELDS = ((1, "action"), (2, "state"), (3, "observation"))
 _R_FIELDS = ((5, "action"), (6, "state"), (7, "state"), (8, "observation"))
 _PREAMBLE_WORDS = ("discount", "values", "states", "actions", "observations", "start")
 _KINDS = {"states": "state", "actions": "action", "observations": "observation"}
-
-
-def default_memory_budget() -> int:
-    """Half the machine's physical memory: the most a model may take unless told otherwise."""
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
-    except (ValueError, OSError, AttributeError):
-        return 8 << 30
 
 
 def read_pomdp(path: str | Path, *, storage: Storage = "auto",

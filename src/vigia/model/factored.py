@@ -24,7 +24,14 @@ from functools import cached_property
 import numpy as np
 
 from vigia.errors import MemoryBudgetError, ModelError, UnknownNameError
-from vigia.model.pomdp import POMDP, ROW_TOLERANCE, WILDCARD, RewardRules, choose_storage
+from vigia.model.pomdp import (
+    POMDP,
+    ROW_TOLERANCE,
+    WILDCARD,
+    RewardRules,
+    choose_storage,
+    default_memory_budget,
+)
 
 #: The values of a binary component: absent (nominal) and present.
 BINARY = ("false", "true")
@@ -322,8 +329,6 @@ class FactoredModel:
         cached = self._cache.get("pomdp")
         if cached is not None:
             return cached  # type: ignore[return-value]
-        from vigia.formats.cassandra import default_memory_budget
-
         n, m = len(self.components), len(self.observation_components)
         S, Z = self.num_states, self.num_observations
         needed = 8 * len(self.actions) * S * (S + Z)

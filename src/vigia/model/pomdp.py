@@ -10,6 +10,7 @@ dense ``numpy.ndarray`` or a ``scipy.sparse.csr_array``; :func:`choose_storage` 
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -27,6 +28,14 @@ ROW_TOLERANCE = 1e-5
 #: Above this many numbers per action, ``auto`` storage goes sparse when the matrix is sparse.
 DENSE_LIMIT = 4_000_000
 WILDCARD = -1
+
+
+def default_memory_budget() -> int:
+    """Half the machine's physical memory: the most a model may take unless told otherwise."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
+    except (ValueError, OSError, AttributeError):
+        return 8 << 30
 
 
 @dataclass(frozen=True, eq=False)
