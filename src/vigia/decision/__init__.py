@@ -22,6 +22,7 @@ from vigia.errors import ConfigError, UnknownNameError
 from vigia.model import POMDP
 
 if TYPE_CHECKING:
+    from vigia.decision.alpha import AlphaVectors
     from vigia.solvers.mdp import MDPSolution
 
 _COMDP = {"MLS": MostLikelyState, "AV": action_voting, "QMDP": qmdp}
@@ -35,7 +36,8 @@ STRATEGIES: tuple[str, ...] = (
 
 
 def make_decisor(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
-                 threshold: float | None = None, alpha: object | None = None) -> Decisor:
+                 threshold: float | None = None, alpha: AlphaVectors | None = None
+                 ) -> Decisor:
     """The decisor ``name`` for ``model``.
 
     ``mdp`` is the COMDP solution (solved here when omitted and needed); ``threshold`` is the
@@ -55,7 +57,7 @@ def make_decisor(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
                               "solve MODEL -o POLICY.alpha) and pass them as alpha")
         from vigia.decision.alpha import AlphaVectorPolicy
 
-        return AlphaVectorPolicy(model, alpha)  # type: ignore[arg-type]
+        return AlphaVectorPolicy(model, alpha)
     if mdp is None:
         from vigia.solvers.mdp import value_iteration
 
