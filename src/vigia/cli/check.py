@@ -12,12 +12,10 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
-import scipy.sparse as sp
-
 from vigia.errors import VigiaError
 from vigia.formats import load_model
-from vigia.model import POMDP, Matrix, consistency_problems
+from vigia.model import POMDP, consistency_problems
+from vigia.model.pomdp import nonzeros
 
 HELP = "read .POMDP (or factored) files: sizes, discount, sparsity, storage, consistency"
 
@@ -51,10 +49,6 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
-def _nonzeros(m: Matrix) -> int:
-    return int(m.nnz) if sp.issparse(m) else int(np.count_nonzero(m))
-
-
 def summary(model: POMDP, name: str, problems: list[str], seconds: float) -> dict[str, Any]:
     """The facts ``vigia check`` reports about one model."""
     S, A, Z = model.num_states, model.num_actions, model.num_observations
@@ -62,8 +56,8 @@ def summary(model: POMDP, name: str, problems: list[str], seconds: float) -> dic
         "file": name, "states": S, "actions": A, "observations": Z,
         "discount": model.discount,
         "storage": "sparse" if model.is_sparse else "dense",
-        "T_density": sum(map(_nonzeros, model.T)) / (A * S * S),
-        "O_density": sum(map(_nonzeros, model.O)) / (A * S * Z),
+        "T_density": sum(map(nonzeros, model.T)) / (A * S * S),
+        "O_density": sum(map(nonzeros, model.O)) / (A * S * Z),
         "reward_entries": len(model.rewards),
         "consistent": not problems, "problems": problems,
         "seconds": round(seconds, 3),

@@ -161,10 +161,14 @@ def choose_storage(matrix: Matrix, storage: Storage = "auto") -> Matrix:
     if storage == "sparse":
         return sp.csr_array(matrix)
     size = matrix.shape[0] * matrix.shape[1]
-    nnz = matrix.nnz if sp.issparse(matrix) else int(np.count_nonzero(matrix))
-    if size > DENSE_LIMIT and nnz < 0.1 * size:
+    if size > DENSE_LIMIT and nonzeros(matrix) < 0.1 * size:
         return sp.csr_array(matrix)
     return matrix.toarray() if sp.issparse(matrix) else np.ascontiguousarray(matrix)
+
+
+def nonzeros(m: Matrix) -> int:
+    """How many entries of ``m`` are stored nonzero, dense or CSR."""
+    return int(m.nnz) if sp.issparse(m) else int(np.count_nonzero(m))
 
 
 def _row_sums(m: Matrix) -> np.ndarray:
