@@ -10,7 +10,7 @@ import pytest
 
 from vigia.belief import BeliefUpdater
 from vigia.decision import MostLikelyState
-from vigia.errors import ConfigError
+from vigia.errors import ConfigError, ParseError
 from vigia.model.joint import component_marginals
 from vigia.monitors import Monitor, MotionProgressMonitor, ProgressMonitor, load_monitors
 from vigia.solvers.mdp import value_iteration
@@ -103,6 +103,16 @@ def test_a_crash_keeps_every_line_written(robot, corridor, tmp_path):
     records = read_trace(path)
     assert [r["kind"] for r in records] == ["run"] + ["step"] * 4 + ["end"]
     assert records[-1]["reason"] == "interrupted"
+
+
+def test_a_trace_damaged_before_its_last_line_is_a_parse_error(tmp_path):
+    path = tmp_path / "trace.jsonl"
+    path.write_text('{"kind": "run"}\n{"kind": "st\n{"kind": "end"}\n')
+    with pytest.raises(ParseError, match=r"trace.jsonl:2:10: found '\"st', expected one JSON "
+                                         r"object a line"):
+        read_trace(path)
+    path.write_text('{"kind": "run"}\n{"kind": "st')  # cut by a crash: the rest is read
+    assert read_trace(path) == [{"kind": "run"}]
 
 
 class Raising(Monitor):

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TextIO
 
+from vigia.errors import ParseError
 from vigia.supervisor.telemetry import Telemetry
 
 if TYPE_CHECKING:
@@ -118,11 +119,17 @@ class JsonlTrace:
 
 
 def read_trace(path: str | Path) -> list[dict[str, object]]:
-    """The records of a JSON-lines trace, in order (a last line cut by a crash is left out)."""
+    """The records of a JSON-lines trace, in order. A last line cut by a crash is left out; any
+    other line that is not JSON is a :class:`~vigia.errors.ParseError` (the file was damaged)."""
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
     records = []
-    for line in Path(path).read_text(encoding="utf-8").splitlines():
+    for number, line in enumerate(lines, 1):
         try:
             records.append(json.loads(line))
-        except json.JSONDecodeError:
-            break
+        except json.JSONDecodeError as error:
+            if number == len(lines):
+                break
+            raise ParseError(str(path), number, error.colno, repr(line[error.pos:][:20]),
+                             "one JSON object a line", "the trace was damaged after it was "
+                             "written; only its last line can be cut by a crash") from None
     return records
