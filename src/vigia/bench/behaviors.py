@@ -152,11 +152,9 @@ class NewPath(Behavior):
         ahead = self.world.point_ahead(spec.block_ahead + spec.block_radius)
         nav.planner.mark_blocked(*ahead, spec.block_radius)
         self.world.mark_seen(spec.block_ahead + 2 * spec.block_radius)
-        old = nav.path, nav.route
-        if nav.replan():
+        if nav.try_replan():
             return self.finish(f"new route of {nav.to_go():.1f} m around ({ahead[0]:.1f}, "
                                f"{ahead[1]:.1f})", "ALT")
-        nav.path, nav.route = old
         return self.finish(f"no route around ({ahead[0]:.1f}, {ahead[1]:.1f})")
 
 

@@ -146,8 +146,5 @@ def run_nav2(scenario: Scenario, *, seed: int | None = 0) -> Nav2Run:
 def _replan(world: BenchWorld) -> None:
     """Mark what the lidar sees now (a little behind each hit, inflated by the robot radius)
     into the costmap and plan again; the old plan stays when there is no new one."""
-    nav = world.nav
     world.mark_seen(world.robot_spec.lidar_range)
-    old = nav.path, nav.route
-    if not nav.replan():
-        nav.path, nav.route = old
+    world.nav.try_replan()

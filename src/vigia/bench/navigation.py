@@ -64,6 +64,14 @@ class Navigation:
         self.follower.reset()
         return self.path is not None
 
+    def try_replan(self) -> bool:
+        """:meth:`replan`, but the old plan (and route) stays when there is no new one."""
+        old = self.path, self.route
+        if self.replan():
+            return True
+        self.path, self.route = old
+        return False
+
     def off_path(self) -> float:
         """How far the estimate is from the plan (infinite without one)."""
         if self.path is None:
