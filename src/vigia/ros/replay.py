@@ -68,9 +68,10 @@ def replay(recording: Recording, model: POMDP, *, config: SupervisorConfig | Non
     """Run the supervisor over ``recording``; the result, and the adapter whose ``commands``
     are the recommended actions with their times. ``config`` and ``monitors`` default to the
     recorded run's (:func:`recorded_setup`)."""
-    recorded_config, recorded_monitors = recorded_setup(recording)
-    config = config or recorded_config
-    monitors = recorded_monitors if monitors is None else monitors
+    if config is None or monitors is None:
+        recorded_config, recorded_monitors = recorded_setup(recording)
+        config = config or recorded_config
+        monitors = recorded_monitors if monitors is None else monitors
     run, end = recording.run or {}, recording.end or {}
     start = float(run.get("t_start", recording.samples[0].t))
     until = float(end.get("t_end", max(s.t for s in recording.samples)))
