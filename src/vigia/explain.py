@@ -168,9 +168,14 @@ def _observation(model: POMDP, name: str, where: str) -> int:
         raise ConfigError(f"{where}: {error}") from None
 
 
+def _possible(model: POMDP, action: int) -> np.ndarray:
+    """The observations ``action`` can produce, from some next state."""
+    return np.flatnonzero(np.asarray(model.O[action].sum(axis=0)).ravel() > 0)
+
+
 def _only_outcome(model: POMDP, action: int) -> Outcome | None:
     """The one observation ``action`` can produce, when it can produce only one (eq. 5)."""
-    possible = np.flatnonzero(np.asarray(model.O[action].sum(axis=0)).ravel() > 0)
+    possible = _possible(model, action)
     return Outcome(model.observations[possible[0]]) if possible.size == 1 else None
 
 
@@ -187,8 +192,7 @@ def check_script(script: Script, model: POMDP) -> None:
             if action not in model.actions:
                 raise ConfigError(f"{where}: {UnknownNameError('action', action, model.actions)}")
             z = _observation(model, outcome.observation, where)
-            a = model.action_index(action)
-            if not np.asarray(model.O[a][:, [z]].sum()) > 0:
+            if z not in _possible(model, model.action_index(action)):
                 raise ConfigError(f"{where}: {action} can never observe {model.observations[z]} "
                                   f"in {model.source}")
 
