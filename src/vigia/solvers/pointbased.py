@@ -28,6 +28,7 @@ from threadpoolctl import threadpool_limits
 from vigia.decision.alpha import AlphaVectors
 from vigia.errors import ConfigError, ModelError, UnknownNameError
 from vigia.model.pomdp import POMDP
+from vigia.solvers.mdp import value_iteration
 
 #: How many beliefs Perseus samples by random walks from the start belief.
 PERSEUS_BELIEFS = 1000
@@ -537,8 +538,6 @@ def solve(
 
 def _solve(model: POMDP, solver: str, time_limit: float, precision: float,
            rng: np.random.Generator, progress: Progress | None) -> PointBasedResult:
-    from vigia.solvers.mdp import value_iteration
-
     step = SOLVERS[solver]()
     started = time.perf_counter()
     deadline = started + time_limit
