@@ -11,7 +11,7 @@ from rosbags.rosbag2 import Reader
 
 from vigia.model.robot import robot_model
 from vigia.monitors import LoopMonitor, MotionProgressMonitor
-from vigia.ros import BagError, BagRecorder, read_bag, recorded_setup, replay
+from vigia.ros import BagError, BagRecorder, Recording, read_bag, recorded_setup, replay
 from vigia.ros.messages import TYPESTORE
 from vigia.supervisor import (
     ActionOutcome,
@@ -125,6 +125,18 @@ def test_the_replay_uses_the_recorded_settings_and_monitors(tmp_path, robot, cor
         (m.name, m.settings()) for m in monitors]
     again, _ = replay(recording, robot)
     assert what_happened(again) == what_happened(live)
+
+
+@pytest.mark.parametrize(("header", "missing"), [
+    ({"config": {}, "monitors": []}, "KeyError: 'decisor'"),
+    ({"config": {}, "decisor": "MLS", "monitors": [{"kind": "EPS"}]}, "KeyError: 'name'"),
+    ({"config": [], "decisor": "MLS", "monitors": []}, "TypeError"),
+])
+def test_a_run_header_vigia_did_not_write_is_a_bag_error(tmp_path, header, missing):
+    recording = Recording(tmp_path / "run", (), {}, {}, (), run=header)
+    with pytest.raises(BagError, match=rf"run:/vigia/run: not the run header vigia records "
+                                       rf"\({missing}.*--config"):
+        recorded_setup(recording)
 
 
 def test_a_run_on_a_clock_far_from_zero_replays_exactly(tmp_path, robot, corridor_telemetry):

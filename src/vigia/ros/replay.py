@@ -17,7 +17,7 @@ from vigia.decision import Decisor
 from vigia.model import POMDP
 from vigia.monitors import Monitor, build_monitors, load_monitors
 from vigia.monitors.base import TIME_RESOLUTION
-from vigia.ros.bag import Recording
+from vigia.ros.bag import BagError, Recording
 from vigia.supervisor import (
     ActionOutcome,
     FakeAdapter,
@@ -55,11 +55,15 @@ def recorded_setup(recording: Recording) -> tuple[SupervisorConfig, list[Monitor
     if recording.run is None:
         return SupervisorConfig(), load_monitors()
     run, source = recording.run, f"{recording.path}:/vigia/run"
-    config = SupervisorConfig.from_table(
-        {"supervisor": {**run["config"], "decisor": run["decisor"]}}, source)
-    table = {"monitors": {m["name"]: {k: v for k, v in m.items() if k != "name"}
-                          for m in run["monitors"]}}
-    return config, build_monitors(table, source)
+    try:
+        supervisor = {**run["config"], "decisor": run["decisor"]}
+        monitors = {m["name"]: {k: v for k, v in m.items() if k != "name"}
+                    for m in run["monitors"]}
+    except (KeyError, TypeError, AttributeError) as error:
+        raise BagError(f"{source}: not the run header vigia records ({type(error).__name__}: "
+                       f"{error}); replay the bag with --config to set up the run") from None
+    config = SupervisorConfig.from_table({"supervisor": supervisor}, source)
+    return config, build_monitors({"monitors": monitors}, source)
 
 
 def replay(recording: Recording, model: POMDP, *, config: SupervisorConfig | None = None,
