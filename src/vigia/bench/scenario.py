@@ -5,7 +5,7 @@ order, the obstacles that are not on the robot's map, timed faults, and optional
 override the bench's defaults (``[robot]``, ``[localization]``, ``[controller]``,
 ``[behaviors]``) and vigia's default supervision config (``[monitors.NAME]`` tables are merged
 key by key into the defaults; ``[supervisor]`` likewise). ``[expect]`` states how the run should
-end and which actions it should take in order; the tests and the benchmark check it.
+end and which actions it should take in order; benchmarks/bench_nav.py checks it.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ class Fault:
 
 @dataclass(frozen=True)
 class Expectation:
-    """How the run should end (``reached``: every goal; ``SH``/``GU``: in that action) and the
+    """How the run should end (``reached``: at every goal; ``GU``: its task given up) and the
     actions that must appear in this order among its recovery actions."""
 
     ends: str = "reached"

@@ -29,9 +29,8 @@ START_NOISE = (0.1, 0.08)
 #: Farther than this from its path (after a relocalization) the robot plans anew.
 REJOIN = 1.0
 #: The base's bumper reflex, whatever the navigation commands: on contact while driving forward
-#: it holds the robot
-#: still for ``BUMPER_HOLD`` s (a safety stop), then backs off at ``BACK_OFF_SPEED`` for
-#: ``BACK_OFF_TIME`` s and hands control back.
+#: it holds the robot still for ``BUMPER_HOLD`` s (a safety stop), then backs off at
+#: ``BACK_OFF_SPEED`` for ``BACK_OFF_TIME`` s and hands control back.
 BUMPER_HOLD, BACK_OFF_TIME, BACK_OFF_SPEED = 8.0, 2.0, 0.15
 
 
@@ -87,8 +86,8 @@ class BenchWorld:
 
     @property
     def ending(self) -> str:
-        """``reached``, ``GU`` (the last open task was given up), ``wrong-place`` (the robot
-        believed it had arrived) or ``time_limit``."""
+        """``reached``, ``wrong-place`` (the robot believed it had arrived elsewhere), ``GU``
+        (every task ended, one or more given up) or ``time_limit``."""
         ended = [r.ended for r in self.nav.results]
         if self.reached_all:
             return "reached"

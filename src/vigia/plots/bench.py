@@ -21,7 +21,6 @@ if TYPE_CHECKING:
     from vigia.bench.runner import BenchRun
 
 
-
 def _pose_at(t: np.ndarray, poses: np.ndarray, when: float) -> np.ndarray:
     return poses[min(int(np.searchsorted(t, when)), len(poses) - 1)]
 
