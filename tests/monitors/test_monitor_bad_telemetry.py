@@ -50,6 +50,12 @@ def test_duplicates_and_late_samples_change_nothing(kind, sample, times, symptom
     assert monitor.ignored["out_of_order"] == len(range(4, len(clean), 5))
 
 
+def test_a_field_a_monitor_does_not_read_may_be_nan(sample, times, fires_at):
+    no_heading = [sample(t, theta=math.nan) for t in times(11)]
+    monitor = ProgressMonitor()
+    assert fires_at(monitor, no_heading) == pytest.approx(10.1) and not monitor.ignored
+
+
 def test_a_hole_in_the_data_restarts_the_windows(sample, times, fires_at):
     before = [sample(t) for t in times(8.0)]
     after = [sample(t) for t in times(8.0, start=9.5)]

@@ -27,6 +27,7 @@ class ProgressMonitor(Monitor):
 
     kind = "EPS"
     default_component = "EPS"
+    fields = ("t", "x", "y")  # v_cmd only matters without a goal, and is checked there
 
     radius: float = parameter(0.5)
     time_allowance: float = parameter(10.0)
