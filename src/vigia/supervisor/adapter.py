@@ -5,7 +5,8 @@ order: :meth:`~Adapter.reset` once; then each tick :meth:`~Adapter.finished`,
 :meth:`~Adapter.telemetry` and, while a recovery action runs, :meth:`~Adapter.poll_outcome`;
 :meth:`~Adapter.start` at the start of every POMDP step; :meth:`~Adapter.stop` when a recovery
 action times out and once at the end of the run. An adapter signals a failure it cannot recover
-from by raising (preferably :class:`AdapterError`); the supervisor then stops with a typed reason.
+from by raising (preferably :class:`AdapterError`); the supervisor then stops with a typed reason,
+without calling :meth:`~Adapter.stop`.
 """
 
 from __future__ import annotations
@@ -57,5 +58,5 @@ class Adapter(Protocol):
 
     def stop(self) -> None:
         """Called when a recovery action runs past its time limit (abandon it and hold still),
-        and once at the end of the run."""
+        and once at the end of the run (not after one of the adapter's hooks raised)."""
         ...
