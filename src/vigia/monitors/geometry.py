@@ -11,7 +11,6 @@ if TYPE_CHECKING:
     from vigia.supervisor.telemetry import Telemetry
 
 
-
 def wrap_angle(angle: float) -> float:
     """``angle`` in ``[-pi, pi)``."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
