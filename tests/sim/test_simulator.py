@@ -12,7 +12,7 @@ from vigia.errors import ConfigError
 from vigia.formats import load_model
 from vigia.sim.baselines import ConstantAction, ObservingDecisor
 from vigia.sim.events import BLOCK, CommonDraws
-from vigia.sim.simulator import Simulator, horizon_for, standard_starts
+from vigia.sim.simulator import Simulator, Start, horizon_for, standard_starts
 from vigia.solvers.pointbased import solve
 
 
@@ -103,6 +103,18 @@ def test_bad_horizon_settings_are_errors(tiger_model, kwargs, message: str) -> N
 def test_a_horizon_too_long_to_simulate_must_be_asked_for() -> None:
     with pytest.raises(ConfigError, match=r"needs 1,\d{3},\d{3} steps .* give a horizon"):
         horizon_for(0.99999, 10.0, 0.01)
+
+
+@pytest.mark.parametrize(("state", "belief", "message"), [
+    ([1.0, 0.0, 0.0], [0.5, 0.5], r"'bad': its state has shape \(3,\); .* the 2 states of <tiger>"),
+    ([0.5, 0.5], [0.5, 0.3], "its belief has entries summing to 0.8"),
+    ([1.5, -0.5], [0.5, 0.5], "its state has negative or non-finite entries"),
+    ([0.5, 0.5], [np.nan, 1.0], "its belief has negative or non-finite entries"),
+])
+def test_a_start_that_is_no_distribution_is_refused(tiger_model, state, belief, message) -> None:
+    start = Start("bad", np.array(state), np.array(belief))
+    with pytest.raises(ConfigError, match=message):
+        Simulator(tiger_model).run(make_decisor("MLS", tiger_model), start, CommonDraws(0, 5))
 
 
 def test_discount_one_needs_a_horizon(make_random_model) -> None:

@@ -21,7 +21,7 @@ from vigia.belief import BeliefUpdater
 from vigia.decision.base import Decisor
 from vigia.decision.comdp import Omniscient
 from vigia.errors import ConfigError
-from vigia.model import POMDP
+from vigia.model import POMDP, ROW_TOLERANCE
 from vigia.sim.baselines import ConstantAction, ObservingDecisor, RoundRobinRecovery
 from vigia.sim.events import BLOCK, CommonDraws, RowSampler
 from vigia.sim.rewards import StepRewards
@@ -115,12 +115,30 @@ class Simulator:
         threads only spin (they cost about twice the CPU time, and more wall time on a busy
         machine).
         """
+        self._check_start(start)
         blocks = list(range(draws.num_blocks))
         with threadpool_limits(limits=1, user_api="blas"):
             parts = [self._run_chunk(decisor, start, draws, blocks[i:i + self._chunk_blocks],
                                      progress)
                      for i in range(0, len(blocks), self._chunk_blocks)]
         return np.concatenate(parts)
+
+    def _check_start(self, start: Start) -> None:
+        """Refuse a start whose state or belief is not a distribution over the model's states
+        (the inverse-CDF draw of the first state would silently bend it into one)."""
+        S = self.model.num_states
+        for what, p in (("state", start.state), ("belief", start.belief)):
+            p = np.asarray(p, dtype=np.float64)
+            if p.shape != (S,):
+                found = f"shape {p.shape}"
+            elif not np.all(np.isfinite(p)) or p.min() < 0.0:
+                found = "negative or non-finite entries"
+            elif abs(p.sum() - 1.0) > ROW_TOLERANCE:
+                found = f"entries summing to {p.sum():.9g}"
+            else:
+                continue
+            raise ConfigError(f"start {start.name!r}: its {what} has {found}; it must be a "
+                              f"distribution over the {S} states of {self.model.source}")
 
     def _run_chunk(self, decisor: Decisor, start: Start, draws: CommonDraws,
                    blocks: list[int], progress: Callable[[int], object] | None) -> np.ndarray:
