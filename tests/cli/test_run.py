@@ -35,8 +35,12 @@ def test_json_run_writes_trace_figure_and_bag(tmp_path: Path,
     assert any(bag.glob("*.mcap"))
 
 
-def test_unknown_scenario_is_a_clear_error(capsys: pytest.CaptureFixture[str]) -> None:
+def test_unknown_scenario_is_a_clear_error(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", "nomnal"]) == 2
     assert "did you mean 'nominal'" in capsys.readouterr().err
     assert main(["run"]) == 2
     assert "vigia run --list" in capsys.readouterr().err
+    assert main(["run", "nominal", "--decisor", "MLZ", "--out", str(tmp_path)]) == 2
+    assert "unknown strategy 'MLZ'" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # refused before any file was written

@@ -22,7 +22,5 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(SCENARIO)
     print(f"{scenario.name}: {scenario.description}")
     print("the supervisor's decisions (steps of quiet navigation left out):")
-    options = argparse.Namespace(seed=args.seed, out=args.out, bag=None, decisor=None,
-                                 model=None)
-    supervise(scenario, options, printer=DecisionPrinter())
+    supervise(scenario, seed=args.seed, out=args.out, printer=DecisionPrinter())
     return 0

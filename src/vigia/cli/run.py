@@ -6,9 +6,13 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 from vigia.errors import VigiaError
+
+if TYPE_CHECKING:
+    from vigia.bench.scenario import Scenario
+    from vigia.supervisor import StepRecord
 
 HELP = "run a bench scenario under the supervisor; write its trace and figure"
 
@@ -28,7 +32,7 @@ class DecisionPrinter:
         print(f"     0.0  start   -               -> {header['first_action']:<4}  "
               f"{header['reason']}", file=self.stream)
 
-    def step(self, record) -> None:  # type: ignore[no-untyped-def]
+    def step(self, record: StepRecord) -> None:
         if record.action == "FP" and record.next_action == "FP" and record.observation == "none":
             return  # quiet nominal navigation
         note = f" [{record.outcome_note}]" if record.outcome_note else ""
@@ -63,41 +67,45 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario is None:
         raise VigiaError("name a scenario (vigia run --list shows them)")
     scenario = load_scenario(args.scenario)
-    run_result = supervise(scenario, args, printer=None if args.json else DecisionPrinter())
+    summary = supervise(scenario, seed=args.seed, out=args.out, bag=args.bag,
+                        decisor=args.decisor, model=args.model,
+                        printer=None if args.json else DecisionPrinter())
     if args.json:
-        print(json.dumps(run_result, allow_nan=False))
+        print(json.dumps(summary, allow_nan=False))
     return 0
 
 
-def supervise(scenario, args: argparse.Namespace, *, printer: DecisionPrinter | None
-              ) -> dict[str, object]:  # type: ignore[no-untyped-def]
-    """Run ``scenario`` as ``args`` say, write trace, figure (and bag); the run's summary."""
+def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrinter | None,
+              bag: Path | None = None, decisor: str | None = None, model: str | None = None
+              ) -> dict[str, object]:
+    """Run ``scenario``, write its trace and figure into ``out`` (and a bag into ``bag``);
+    ``printer`` prints the decisions and the outcome. The run's summary."""
     from vigia.bench.runner import run_scenario
     from vigia.decision import make_decisor
     from vigia.formats import load_model
     from vigia.plots.bench import plot_run
     from vigia.supervisor import JsonlTrace
 
-    model = load_model(args.model)
-    stem = args.out / f"{scenario.name}-seed{args.seed}"
+    pomdp = load_model(model)
+    chosen = make_decisor(decisor, pomdp) if decisor else None  # a bad name before any file
+    stem = out / f"{scenario.name}-seed{seed}"
     sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
-    if args.bag is not None:
+    if bag is not None:
         from vigia.ros import BagRecorder
 
-        sinks.append(BagRecorder(args.bag))
+        sinks.append(BagRecorder(bag))
     if printer is not None:
         sinks.append(printer)
-    decisor = make_decisor(args.decisor, model) if args.decisor else None
-    result = run_scenario(scenario, model, seed=args.seed, decisor=decisor, sinks=sinks)
+    result = run_scenario(scenario, pomdp, seed=seed, decisor=chosen, sinks=sinks)
     figure = plot_run(result, stem.with_suffix(".png"))
     summary = {**result.summary(), "trace": str(stem.with_suffix(".jsonl")),
                "figure": str(figure)}
-    if args.bag is not None:
-        summary["bag"] = str(args.bag)
+    if bag is not None:
+        summary["bag"] = str(bag)
     if printer is not None:
-        tasks = ", ".join(f"{t['place']}: {t['ended']}" for t in summary["tasks"])  # type: ignore[union-attr]
+        tasks = ", ".join(f"{r.place}: {r.ended}" for r in result.world.nav.results)
         print(f"{scenario.name}: {result.ending} after {result.duration:.1f} s "
               f"({tasks or 'no task ended'}); recoveries: {' '.join(result.recoveries) or 'none'}")
         print(f"trace {summary['trace']}, figure {figure}"
-              + (f", bag {args.bag}" if args.bag is not None else ""))
+              + (f", bag {bag}" if bag is not None else ""))
     return summary
