@@ -139,6 +139,8 @@ def evaluate(
     began = time.perf_counter()
     if sweep_episodes < 1:
         raise ConfigError(f"sweep episodes must be at least 1, got {sweep_episodes}")
+    if not thresholds:
+        raise ConfigError("no entropy threshold K to sweep: give at least one, in [0, 1]")
     full = CommonDraws(seed, episodes, stream=_FULL)
     sweep = CommonDraws(seed, sweep_episodes, stream=_SWEEP)
     all_starts = standard_starts(model)
