@@ -139,8 +139,6 @@ def evaluate(
     began = time.perf_counter()
     if sweep_episodes < 1:
         raise ConfigError(f"sweep episodes must be at least 1, got {sweep_episodes}")
-    if not thresholds:
-        raise ConfigError("no entropy threshold K to sweep: give at least one, in [0, 1]")
     full = CommonDraws(seed, episodes, stream=_FULL)
     sweep = CommonDraws(seed, sweep_episodes, stream=_SWEEP)
     all_starts = standard_starts(model)
@@ -152,6 +150,9 @@ def evaluate(
     simulator = Simulator(model, tolerance=tolerance, horizon=horizon)
     mdp = value_iteration(model)
     dual = [name for name in chosen if name[:2] in ("D-", "A-")]
+    if dual and not thresholds:
+        raise ConfigError(f"no entropy threshold K to sweep for {', '.join(dual)}: give at "
+                          "least one, in [0, 1]")
     steps = simulator.horizon * (episodes * len(chosen)
                                  + sweep_episodes * len(dual) * len(thresholds)) * len(starts)
     bar = tqdm(total=steps, unit="step", unit_scale=True, file=sys.stderr, disable=not progress,
