@@ -87,6 +87,8 @@ def test_a_seed_reproduces_the_evaluation(tiger_model) -> None:
     ({"episodes": 0}, ConfigError, "episodes must be at least 1"),
     ({"sweep_episodes": 0}, ConfigError, "sweep episodes"),
     ({"thresholds": ()}, ConfigError, "no entropy threshold K"),
+    ({"strategies": []}, ConfigError, "nothing to evaluate"),
+    ({"starts": ()}, ConfigError, "nothing to evaluate"),
     ({"thresholds": (1.5,), "strategies": ["D-MLS"]}, ConfigError, r"must lie in \[0, 1\]"),
 ])
 def test_bad_arguments_are_typed_errors(tiger_model, kwargs, error, message) -> None:

@@ -147,6 +147,8 @@ def evaluate(
     known = [*STRATEGIES, *(b.name for b in baselines)]
     chosen = list(known if strategies is None else strategies)
     _check_names("strategy", chosen, known)
+    if not chosen or not starts:
+        raise ConfigError("nothing to evaluate: give at least one strategy and one start")
     simulator = Simulator(model, tolerance=tolerance, horizon=horizon)
     mdp = value_iteration(model)
     dual = [name for name in chosen if name[:2] in ("D-", "A-")]
