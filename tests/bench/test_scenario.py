@@ -39,6 +39,8 @@ def _write(tmp_path: Path, body: str) -> str:
     ("speed = 3\n", "unknown key 'speed'"),
     ("[robot]\nmax_sped = 1.0\n", "unknown key robot.max_sped (did you mean 'max_speed'?)"),
     ("[robot]\nmax_speed = true\n", "robot.max_speed must be a number"),
+    ("[robot]\nlidar_beams = 2.5\n", "robot.lidar_beams must be a positive integer"),
+    ("[robot]\nacceleration = [1.0]\n", "robot.acceleration must be a list of 2 numbers"),
     ("[[faults]]\nkind = 'motr'\nat = 1.0\n", "faults[0].kind must be one of"),
     ("[[faults]]\nkind = 'kidnap'\nat = 1.0\nplace = 'z'\n", "faults[0].place: unknown place"),
     ("[[obstacles]]\nbox = [1, 1, 0, 2]\n", "obstacles[0].box must be [x0, y0, x1, y1]"),

@@ -280,8 +280,7 @@ def _override(default: Any, table: dict[str, Any], section: str) -> Any:
                 raise ConfigError(f"{section}.{key} must be a list of {len(current)} numbers, "
                                   f"got {value!r}")
             changes[key] = tuple(float(v) for v in value)
-        elif isinstance(current, int) and not isinstance(current, bool) \
-                and not isinstance(current, float):
+        elif type(current) is int:
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ConfigError(f"{section}.{key} must be a positive integer, got {value!r}")
             changes[key] = value

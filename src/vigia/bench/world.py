@@ -185,7 +185,7 @@ class BenchWorld:
     def mark_seen(self, reach: float) -> None:
         """Mark what the lidar sees within ``reach`` m into the planner's map (as the nav stack
         believes it: placed from the estimate), inflated by the robot radius."""
-        points = self.points[np.hypot(*self.points.T) <= reach] if len(self.points) else []
+        points = self.points[np.hypot(*self.points.T) <= reach]
         if len(points):
             beyond = points * (1.0 + 0.05 / np.hypot(*points.T))[:, None]  # into the obstacle
             seen = np.array([compose(self.nav.pose, np.array([x, y, 0.0]))[:2]
