@@ -113,6 +113,21 @@ def test_perseus_samples_its_beliefs_reproducibly_from_the_seed(corpus_dir) -> N
     assert 19.3 < found.lower <= 19.3721 <= found.upper
 
 
+def test_perseus_without_a_generator_draws_from_seed_0(corpus_dir, monkeypatch) -> None:
+    states = []
+
+    def spy(dyn, start, rng, count, deadline):
+        states.append(rng.bit_generator.state["state"])
+        return real(dyn, start, rng, count, deadline)
+
+    real = pointbased.sample_beliefs
+    monkeypatch.setattr(pointbased, "sample_beliefs", spy)
+    model = read_pomdp(corpus_dir / "tiger.95.pomdp")
+    for _ in range(2):
+        solve(model, solver="perseus", time_limit=0.2)
+    assert states[0] == states[1] == np.random.default_rng(0).bit_generator.state["state"]
+
+
 def test_an_undiscounted_model_is_refused_with_a_way_out(corpus_dir) -> None:
     model = dataclasses.replace(read_pomdp(corpus_dir / "tiger.95.pomdp"), discount=1.0)
     with pytest.raises(ModelError, match=r"discount 1 .* give the model a discount below 1"):

@@ -523,14 +523,15 @@ def solve(
 
     Stops when ``upper - lower <= precision`` or after ``time_limit`` seconds (the bounds are
     valid at any stop). ``progress`` is called with the bounds after each trial (hsvi) or
-    stage (perseus). ``rng`` draws Perseus's beliefs; hsvi is deterministic.
+    stage (perseus). ``rng`` draws Perseus's beliefs (seed 0 where none is given); hsvi is
+    deterministic.
     """
     if solver not in SOLVERS:
         raise UnknownNameError("solver", solver, SOLVERS)
     if not time_limit > 0 or not precision > 0:
         raise ConfigError(f"time_limit and precision must be positive, got {time_limit!r} "
                           f"and {precision!r}")
-    rng = np.random.default_rng() if rng is None else rng
+    rng = np.random.default_rng(0) if rng is None else rng
     # Backups are many small matrix products: BLAS threads only cost time there.
     with threadpool_limits(limits=1, user_api="blas"):
         return _solve(model, solver, time_limit, precision, rng, progress)
