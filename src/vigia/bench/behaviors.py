@@ -40,9 +40,11 @@ class BehaviorSpec:
     block_ahead: float = 0.4
     block_radius: float = 0.8
     relocalize_time: float = 3.0
-    #: Move Away: back off this far, then turn away this much towards the freer side.
+    #: Move Away: back off this far, then turn away this much towards the freer side; done
+    #: after ``move_away_time`` s whatever it got.
     back_off: float = 0.6
     turn_away: float = math.radians(90)
+    move_away_time: float = 15.0
     #: Send Help: how long until someone comes and clears a hardware fault.
     help_delay: float = 20.0
     give_up_time: float = 1.0
@@ -195,7 +197,7 @@ class MoveAway(Behavior):
             left, right = room[HEADINGS > 0].mean(), room[HEADINGS < 0].mean()
             self.heading = pose[2] + math.copysign(spec.turn_away, left - right)
         error = wrap_angle(self.heading - pose[2])
-        if abs(error) < 0.05 or self.elapsed > 15.0:
+        if abs(error) < 0.05 or self.elapsed > spec.move_away_time:
             return self.finish(f"backed off {backed:.2f} m and turned "
                                f"{'left' if self.heading > pose[2] else 'right'}")
         turn = world.robot_spec.max_turn
