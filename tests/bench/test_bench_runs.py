@@ -61,6 +61,12 @@ def test_lost_robot_relocalizes_and_arrives() -> None:
     assert any("SD" in s.observation for s in run.result.steps)  # it looked for landmarks
 
 
+def test_kidnapped_robot_relocalizes_and_arrives() -> None:
+    run = _run("kidnapped", 0)
+    assert run.reached_goal and run.recoveries[-1] == "RL"
+    assert any("SD" in s.observation for s in run.result.steps)  # it looked for landmarks
+
+
 def test_local_minimum_is_left_by_a_new_path() -> None:
     run = _run("local-minimum", 0)
     assert run.reached_goal and "NP" in run.recoveries
