@@ -16,9 +16,7 @@ from vigia.model import POMDP
 from vigia.monitors import build_monitors
 from vigia.supervisor import AdapterError, SimulatedClock, Sink, StopReason
 from vigia.supervisor.config import SupervisorConfig
-from vigia.supervisor.loop import RunResult, Supervisor
-
-RECOVERIES = ("NP", "RL", "GO", "MA", "SH", "GU")
+from vigia.supervisor.loop import FOLLOW_PATH, RunResult, Supervisor
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,7 +38,7 @@ class BenchRun:
         """The recovery actions in order, each run of repeats once (``GO GO NP`` -> GO NP)."""
         out: list[str] = []
         for a in self.actions:
-            if a in RECOVERIES and (not out or out[-1] != a):
+            if a != FOLLOW_PATH and (not out or out[-1] != a):
                 out.append(a)
         return out
 
