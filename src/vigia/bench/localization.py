@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vigia.monitors import geometry
 from vigia.monitors.geometry import wrap_angle
 
 
@@ -43,11 +44,9 @@ def relative_motion(before: np.ndarray, after: np.ndarray) -> np.ndarray:
 
 
 def compose(pose: np.ndarray, motion: np.ndarray) -> np.ndarray:
-    """``pose`` moved by ``motion`` given in its own frame."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    return np.array([pose[0] + c * motion[0] - s * motion[1],
-                     pose[1] + s * motion[0] + c * motion[1],
-                     wrap_angle(pose[2] + motion[2])])
+    """``pose`` moved by ``motion`` given in its own frame, heading wrapped."""
+    x, y, theta = geometry.compose(pose, motion)
+    return np.array([x, y, wrap_angle(theta)])
 
 
 class Localizer:

@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
     from vigia.supervisor.telemetry import Telemetry
+
+
+def compose(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:
+    """The planar pose ``b`` (given in ``a``'s frame) in ``a``'s parent frame; heading unwrapped."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
 
 
 def wrap_angle(angle: float) -> float:

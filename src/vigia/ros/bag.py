@@ -39,6 +39,7 @@ from tqdm import tqdm
 
 from vigia.errors import VigiaError, did_you_mean
 from vigia.monitors.base import DEFAULT_MAX_GAP
+from vigia.monitors.geometry import compose
 from vigia.ros import messages as m
 from vigia.supervisor.telemetry import Telemetry
 
@@ -159,12 +160,6 @@ def _read(reader: Reader, path: Path, topics: Topics, time: TimeSource, max_back
 
 
 Pose = tuple[float, float, float]
-
-
-def compose(a: Pose, b: Pose) -> Pose:
-    """The planar pose ``b`` (given in ``a``'s frame) in ``a``'s parent frame."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
 
 
 def inverse(a: Pose) -> Pose:
