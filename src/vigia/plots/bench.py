@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from vigia.plots import PALETTE, save_figure
-from vigia.plots.replay import RECOVERY_COLORS, belief_panels
+from vigia.plots.replay import belief_panels, recovery_markers
 
 if TYPE_CHECKING:
     from vigia.bench.runner import BenchRun
@@ -57,11 +57,7 @@ def plot_run(run: BenchRun, path: str | Path) -> Path:
         gx, gy = floor.place(name)
         ax.plot(gx, gy, "*", color="gold", mec="black", ms=16)
         ax.annotate(name, (gx, gy), xytext=(5, 5), textcoords="offset points")
-    recoveries = [(action, pose) for _, action, pose in log.actions if action in RECOVERY_COLORS]
-    for k, (action, pose) in enumerate(recoveries):  # labels stacked: they happen in one place
-        ax.plot(pose[0], pose[1], "s", color=RECOVERY_COLORS[action], ms=8)
-        ax.annotate(action, (pose[0], pose[1]), xytext=(6, -14 - 11 * (k % 4)),
-                    textcoords="offset points", color=RECOVERY_COLORS[action], fontweight="bold")
+    recovery_markers(ax, [(action, pose[0], pose[1]) for _, action, pose in log.actions])
     fired = [(s.t, s.component) for step in steps for s in step.symptoms]
     if fired and len(t):
         at = np.array([_pose_at(t, truth, when) for when, _ in fired])

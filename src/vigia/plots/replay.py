@@ -47,13 +47,7 @@ def plot_replay(result: RunResult, path: str | Path, title: str) -> Path:
         fired = np.array([at(y.t) for step in steps for y in step.symptoms]).reshape(-1, 2)
         if len(fired):
             ax.plot(fired[:, 0], fired[:, 1], "x", color="crimson", ms=6, label="symptom")
-        recoveries = [step for step in steps if step.action in RECOVERY_COLORS]
-        for k, step in enumerate(recoveries):  # labels stacked: recoveries happen in one place
-            x, y = at(step.t_start)
-            ax.plot(x, y, "s", color=RECOVERY_COLORS[step.action], ms=8)
-            ax.annotate(step.action, (x, y), xytext=(6, -14 - 11 * (k % 4)),
-                        textcoords="offset points", color=RECOVERY_COLORS[step.action],
-                        fontweight="bold")
+        recovery_markers(ax, [(step.action, *at(step.t_start)) for step in steps])
         ax.legend(loc="best", fontsize=8)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
@@ -62,6 +56,15 @@ def plot_replay(result: RunResult, path: str | Path, title: str) -> Path:
 
     belief_panels(fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1]), steps)
     return save_figure(fig, path, dpi=110)
+
+
+def recovery_markers(ax: Axes, actions: Sequence[tuple[str, float, float]]) -> None:
+    """A square and a label where each recovery ``(action, x, y)`` started; others are skipped."""
+    recoveries = [a for a in actions if a[0] in RECOVERY_COLORS]
+    for k, (action, x, y) in enumerate(recoveries):  # labels stacked: they happen in one place
+        ax.plot(x, y, "s", color=RECOVERY_COLORS[action], ms=8)
+        ax.annotate(action, (x, y), xytext=(6, -14 - 11 * (k % 4)),
+                    textcoords="offset points", color=RECOVERY_COLORS[action], fontweight="bold")
 
 
 def belief_panels(belief: Axes, observed: Axes, steps: Sequence[StepRecord]) -> None:
