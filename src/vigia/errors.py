@@ -72,3 +72,8 @@ class ImpossibleObservationError(VigiaError):
 
 class ConfigError(VigiaError):
     """A configuration file or value that is malformed or out of range."""
+
+
+class ReadError(VigiaError):
+    """A file that cannot be read at all: missing, unreadable, too large, nested too deeply, or
+    one on which a third-party parser failed. The message names the file."""

@@ -97,9 +97,9 @@ def test_malformed_sarsop_policies_name_the_place(text, line, expected) -> None:
 
 
 def test_unreadable_and_unwritable_policy_files_are_vigia_errors(tmp_path) -> None:
-    with pytest.raises(VigiaError, match=r"cannot read the policy .*none\.alpha: .*vigia solve"):
+    with pytest.raises(VigiaError, match=r"none\.alpha: cannot read the policy: .*vigia solve"):
         read_alpha(tmp_path / "none.alpha")
-    with pytest.raises(VigiaError, match=r"cannot read the policy .*none\.policy: .*pomdpsol"):
+    with pytest.raises(VigiaError, match=r"none\.policy: cannot read the policy: .*pomdpsol"):
         read_sarsop_policy(tmp_path / "none.policy")
     alpha = AlphaVectors(np.array([0]), np.array([[1.0]]))
     with pytest.raises(VigiaError, match=r"no/p\.alpha: cannot write it"):
@@ -108,6 +108,7 @@ def test_unreadable_and_unwritable_policy_files_are_vigia_errors(tmp_path) -> No
 
 def test_a_binary_alpha_file_is_a_located_parse_error(tmp_path) -> None:
     (tmp_path / "p.alpha").write_bytes(b"0\n1.5 \xff\xfe\n")
-    with pytest.raises(ParseError, match="expected a number") as caught:
+    with pytest.raises(ParseError, match=r"found the byte 0xff \(byte offset 6\), expected "
+                                         r"text in UTF-8") as caught:
         read_alpha(tmp_path / "p.alpha")
     assert (caught.value.line, caught.value.col) == (2, 5)

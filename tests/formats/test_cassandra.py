@@ -205,11 +205,12 @@ def test_memory_budget_refuses_before_allocating():
         parse_pomdp(text, "big.pomdp", storage="dense")
     message = str(info.value)
     for part in ("big.pomdp", "200000 states, 4 actions and 3 observations",
-                 "1,280,027,200,000 bytes", "dense", "budget"):
+                 "1,280,027,200,000 bytes of T, O and R", "dense", "budget"):
         assert part in message, message
-    with pytest.raises(MemoryBudgetError, match=r"x.pomdp: 10000000000000 states: their names"):
+    with pytest.raises(MemoryBudgetError, match=r"x.pomdp: naming 10000000000000 states would "
+                                                r"take about .* GiB"):
         parse_pomdp("discount: 0.9\nstates: 10000000000000\n", "x.pomdp")  # before naming them
-    with pytest.raises(MemoryBudgetError, match=r"T entries expand to 4,000,000 numbers"):
+    with pytest.raises(MemoryBudgetError, match=r"expanding the T entries to 4,000,000 numbers"):
         parse_pomdp("discount: 0.9\nstates: 2000\nactions: 1\nobservations: 1\n"
                     "T: 0 : * : * 0.5\n", memory_budget=10**8)
 
@@ -285,7 +286,7 @@ def test_row_errors_name_action_row_sum_and_line():
 
 
 def test_read_errors(tmp_path):
-    with pytest.raises(VigiaError, match=r"missing\.pomdp: cannot read it"):
+    with pytest.raises(VigiaError, match=r"missing\.pomdp: cannot read the model: No such file"):
         read_pomdp(tmp_path / "missing.pomdp")
     binary = tmp_path / "binary.pomdp"
     binary.write_bytes(HEAD.encode() + b"\xff\xfe")

@@ -134,9 +134,9 @@ def test_plain_files_go_to_the_cassandra_reader(tmp_path):
 
 
 def test_unreadable_files_are_a_clear_error(tmp_path):
-    with pytest.raises(VigiaError, match=r"cannot read the model .*nowhere\.pomdp"):
+    with pytest.raises(VigiaError, match=r"nowhere\.pomdp: cannot read the model"):
         load_model(tmp_path / "nowhere.pomdp")
-    with pytest.raises(VigiaError, match=r"cannot read .*nowhere\.pomdp"):
+    with pytest.raises(VigiaError, match=r"nowhere\.pomdp: cannot read the model"):
         read_factored(tmp_path / "nowhere.pomdp")
 
 

@@ -1,9 +1,11 @@
+import os
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
 from vigia.errors import ModelError, UnknownNameError
-from vigia.model import POMDP, WILDCARD, RewardRules, check_consistency, choose_storage, pomdp
+from vigia.model import POMDP, WILDCARD, RewardRules, check_consistency, choose_storage
 from vigia.model.pomdp import default_memory_budget, differences
 
 W = WILDCARD
@@ -53,7 +55,7 @@ def test_differences_name_what_differs():
 
 def test_default_memory_budget_is_half_the_memory(monkeypatch):
     pages = {"SC_PAGE_SIZE": 4096, "SC_PHYS_PAGES": 1000}
-    monkeypatch.setattr(pomdp.os, "sysconf", pages.__getitem__)
+    monkeypatch.setattr(os, "sysconf", pages.__getitem__)
     assert default_memory_budget() == 4096 * 500
-    monkeypatch.delattr(pomdp.os, "sysconf")  # a platform without sysconf
+    monkeypatch.delattr(os, "sysconf")  # a platform without sysconf
     assert default_memory_budget() == 8 << 30

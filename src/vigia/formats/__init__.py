@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from vigia.core.io import read_text
 from vigia.errors import VigiaError
 from vigia.model import POMDP
 
@@ -31,11 +32,8 @@ def load_factored(spec: str | Path | None = None) -> FactoredModel | None:
 
         return robot_factored()
     path = Path(spec)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError as error:
-        raise VigiaError(f"cannot read the model {path}: {error.strerror or error}; give a "
-                         f"model file or an embedded model ({', '.join(EMBEDDED)})") from None
+    text = read_text(path, what="model", hint="give a model file or an embedded model "
+                     f"({', '.join(EMBEDDED)})", decode_hint="is this a model file?")
     return parse_factored(text, source=str(path)) if is_factored(text) else None
 
 

@@ -13,16 +13,21 @@ import re
 from dataclasses import dataclass, field
 from itertools import groupby
 from pathlib import Path
-from xml.parsers import expat
 
 import numpy as np
 
+from vigia.core.io import Budget, Cost, XmlParser, parse_xml, read_bytes, read_text
 from vigia.decision.alpha import AlphaVectors
-from vigia.errors import ParseError, VigiaError
+from vigia.errors import ParseError
 from vigia.formats import write_text
-from vigia.formats.lexer import Token, tokenize
+from vigia.formats.lexer import LARGEST, Token, tokenize
 
 _INDEX = re.compile(r"\+?\d+")
+#: The largest action index a policy file may name (an int32: no model has more actions).
+MAX_ACTION = 2**31 - 1
+#: A value of a .policy's vectors while read: the float, its share of the vector list and the
+#: sparse vector made dense (bytes; CPU seconds), from benchmarks/bench_budget.py.
+_VALUE = (16, 0.05e-6)
 
 
 def dump_alpha(alpha: AlphaVectors) -> str:
@@ -53,9 +58,13 @@ def parse_alpha(text: str, source: str = "<string>") -> AlphaVectors:
         if values is None:
             raise ParseError(source, head[0].line + 1, 1, "the end of the file",
                              f"the values of the vector for action {head[0].text}")
+        if int(head[0].text) > MAX_ACTION:
+            raise _error(source, head[0], f"an action index of at most {MAX_ACTION}")
         for token in values:
             if not token.is_number:
                 raise _error(source, token, "a number")
+            if not abs(float(token.text)) <= LARGEST:
+                raise _error(source, token, f"a value of magnitude at most {LARGEST:g}")
         if vectors and len(values) != len(vectors[0]):
             raise _error(source, values[0], f"{len(vectors[0])} values like the first vector",
                          found=f"{len(values)} values")
@@ -65,17 +74,9 @@ def parse_alpha(text: str, source: str = "<string>") -> AlphaVectors:
 
 
 def read_alpha(path: str | Path) -> AlphaVectors:
-    """Read a ``.alpha`` file; bytes that are no UTF-8 end up in a located :class:`ParseError`."""
-    data = _read(path, "write one with vigia solve MODEL -o FILE.alpha")
-    return parse_alpha(data.decode("utf-8", errors="replace"), str(path))
-
-
-def _read(path: str | Path, hint: str) -> bytes:
-    try:
-        return Path(path).read_bytes()
-    except OSError as error:
-        raise VigiaError(f"cannot read the policy {path}: {error.strerror or error}; "
-                         f"{hint}") from None
+    """Read a ``.alpha`` file; bytes that are no UTF-8 are a located :class:`ParseError`."""
+    return parse_alpha(read_text(path, what="policy", hint="write one with vigia solve MODEL -o "
+                                 "FILE.alpha"), str(path))
 
 
 def _error(source: str, token: Token, expected: str, found: str | None = None) -> ParseError:
@@ -95,30 +96,34 @@ class _Vector:
 class _PolicyReader:
     """Collects SARSOP ``.policy`` vectors with expat, which knows the line of every element."""
 
-    def __init__(self, source: str) -> None:
+    def __init__(self, source: str, budget: Budget | None = None) -> None:
         self.source = source
-        self.parser = expat.ParserCreate()
-        self.parser.StartElementHandler = self.start
-        self.parser.EndElementHandler = self.end
-        self.parser.CharacterDataHandler = self.characters
+        self.budget = budget or Budget.default()
+        self.parser: XmlParser | None = None
         self.header: dict[str, int] | None = None
         self.header_at = (1, 1)
         self.vectors: list[_Vector] = []
         self.current: _Vector | None = None
         self.entry: list[str] | None = None
 
+    def attach(self, parser: XmlParser) -> None:
+        self.parser = parser
+
     def where(self) -> tuple[int, int]:
+        assert self.parser is not None
         return self.parser.CurrentLineNumber, self.parser.CurrentColumnNumber + 1
 
     def fail(self, found: str, expected: str, hint: str | None = None) -> ParseError:
         line, col = self.where()
         return ParseError(self.source, line, col, found, expected, hint)
 
-    def integer(self, attrs: dict[str, str], name: str, tag: str) -> int:
+    def integer(self, attrs: dict[str, str], name: str, tag: str, most: int = MAX_ACTION) -> int:
         value = attrs.get(name)
         if value is None or not _INDEX.fullmatch(value.strip()):
             found = f"{name}={value!r}" if value is not None else f"no {name} attribute"
             raise self.fail(found, f"<{tag}> with a non-negative integer {name}")
+        if int(value) > most:
+            raise self.fail(f"{name}={value.strip()}", f"<{tag}> with {name} at most {most}")
         return int(value)
 
     def start(self, tag: str, attrs: dict[str, str]) -> None:
@@ -126,6 +131,9 @@ class _PolicyReader:
             self.header = {k: self.integer(attrs, k, tag)
                            for k in ("vectorLength", "numObsValue", "numVectors")}
             self.header_at = self.where()
+            vectors, length = self.header["numVectors"], self.header["vectorLength"]
+            self.budget.check(self.source, f"{vectors} vectors of {length} values",
+                              [Cost("values", vectors * length, *_VALUE)])
             if self.header["numObsValue"] != 1:
                 raise self.fail(f"numObsValue={self.header['numObsValue']}", "numObsValue=1",
                                 "this is a factored (MOMDP) policy; vigia reads the policies "
@@ -154,6 +162,8 @@ class _PolicyReader:
             if (len(parts) != 2 or not _INDEX.fullmatch(parts[0])
                     or not Token(parts[1], 0, 0).is_number):
                 raise self.fail(repr(" ".join(parts)), "<Entry>INDEX VALUE</Entry>")
+            if not abs(float(parts[1])) <= LARGEST:
+                raise self.fail(repr(parts[1]), f"a value of magnitude at most {LARGEST:g}")
             self.current.entries.append((int(parts[0]), float(parts[1])))
             self.entry = None
         elif tag in ("Vector", "SparseVector") and self.current is not None:
@@ -175,16 +185,17 @@ class _PolicyReader:
         bad = [w for w in words if not Token(w, 0, 0).is_number]
         if bad:
             raise fail(repr(bad[0]), "a number")
+        values = np.array([float(w) for w in words])
+        if not (np.abs(values) <= LARGEST).all():
+            big = words[int(np.flatnonzero(~(np.abs(values) <= LARGEST))[0])]
+            raise fail(repr(big), f"values of magnitude at most {LARGEST:g}")
         if len(words) != length:
             raise fail(f"{len(words)} values", f"vectorLength={length} values")
-        return np.array([float(w) for w in words])
+        return values
 
-    def read(self, text: str | bytes) -> AlphaVectors:
-        try:
-            self.parser.Parse(text, True)
-        except expat.ExpatError as error:
-            raise ParseError(self.source, error.lineno, error.offset + 1,
-                             expat.ErrorString(error.code), "well-formed XML") from None
+    def read(self, data: str | bytes) -> AlphaVectors:
+        parse_xml(data.encode() if isinstance(data, str) else data, self.source, self.start,
+                  self.end, self.characters, self.attach)
         if self.header is None:
             raise ParseError(self.source, 1, 1, "no <AlphaVector> element",
                              "a SARSOP .policy file", "pomdpsol writes it with --output")
@@ -203,4 +214,6 @@ def parse_sarsop_policy(text: str | bytes, source: str = "<string>") -> AlphaVec
 
 
 def read_sarsop_policy(path: str | Path) -> AlphaVectors:
-    return parse_sarsop_policy(_read(path, "pomdpsol writes it with --output"), str(path))
+    """Read a SARSOP ``.policy`` file (see :func:`parse_sarsop_policy`)."""
+    return parse_sarsop_policy(read_bytes(path, what="policy", hint="pomdpsol writes it with "
+                                          "--output"), str(path))

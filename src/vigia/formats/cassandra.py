@@ -29,9 +29,18 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from vigia.errors import MemoryBudgetError, ModelError, ParseError, VigiaError, did_you_mean
+from vigia.core.io import Budget, Cost, read_text
+from vigia.errors import ModelError, ParseError, did_you_mean
 from vigia.formats import write_text
-from vigia.formats.lexer import Cursor, Token, normalize_newlines, tokenize, tokenize_line
+from vigia.formats.lexer import (
+    LARGEST,
+    LARGEST_HINT,
+    Cursor,
+    Token,
+    normalize_newlines,
+    tokenize,
+    tokenize_line,
+)
 from vigia.model.pomdp import (
     DENSE_LIMIT,
     POMDP,
@@ -42,7 +51,6 @@ from vigia.model.pomdp import (
     Storage,
     check_consistency,
     choose_storage,
-    default_memory_budget,
 )
 
 #: The reserved words of pomdp-solve's scanner; none of them can be a name.
@@ -76,10 +84,21 @@ _PROBABILITIES = re.compile(rf"\+?{_UNSIGNED}(?: \+?{_UNSIGNED})*")
 _NUMBERS = re.compile(rf"[+-]?{_UNSIGNED}(?: [+-]?{_UNSIGNED})*")
 _CHUNK = 1 << 20
 _MISSING = -2
-#: Bytes an expanded T or O entry takes while the reader sorts entries (indices, value, order).
-_BYTES_PER_ENTRY = 56
-#: Bytes a name takes (a short str and its place in the name tuple and the index).
-_BYTES_PER_NAME = 100
+# What declared sizes cost, charged to the budget before anything is allocated: (bytes of peak
+# memory under tracemalloc, CPU seconds) per item, measured with benchmarks/bench_budget.py
+# (which prints them beside these numbers) and rounded up.
+#: A name made for a count (``states: 20000000``): the str, its place in the tuple and index.
+_NAME = (180, 1.2e-6)
+#: A state beyond its name: start belief, row pointers, row sums and checks of T and O.
+_STATE = (300, 3.5e-6)
+#: A state for each action (the rows of T and O of one more action).
+_STATE_ACTION = (64, 1.0e-6)
+#: An action: its two sparse matrices, their checks and its reward row.
+_ACTION = (1024, 1.5e-3)
+#: An observation: its name's share, and a column of O.
+_OBSERVATION = (380, 12e-6)
+#: An expanded T or O entry while the reader sorts them (indices, value, order, the sort).
+_ENTRY = (180, 0.5e-6)
 # Where the fast line's groups are: (group index, kind) for each name, the value right after.
 _T_FIELDS = ((1, "action"), (2, "state"), (3, "state"))
 _O_FIELDS = ((1, "action"), (2, "state"), (3, "observation"))
@@ -91,19 +110,9 @@ _KINDS = {"states": "state", "actions": "action", "observations": "observation"}
 def read_pomdp(path: str | Path, *, storage: Storage = "auto",
                memory_budget: int | None = None) -> POMDP:
     """Read a .POMDP file; see :func:`parse_pomdp`."""
-    path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise VigiaError(f"{path}: cannot read it: {error.strerror or error}") from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as error:
-        line = data.count(b"\n", 0, error.start) + 1
-        col = error.start - (data.rfind(b"\n", 0, error.start) + 1) + 1
-        raise ParseError(str(path), line, col, f"the byte 0x{data[error.start]:02x}",
-                         "text (UTF-8)", "is this a .POMDP file?") from None
-    return parse_pomdp(text, str(path), storage=storage, memory_budget=memory_budget)
+    budget = Budget.default(memory_budget)
+    text = read_text(path, what="model", budget=budget, decode_hint="is this a .POMDP file?")
+    return parse_pomdp(text, str(path), storage=storage, memory_budget=budget.bytes)
 
 
 def parse_pomdp(text: str, source: str = "<string>", *, storage: Storage = "auto",
@@ -113,7 +122,7 @@ def parse_pomdp(text: str, source: str = "<string>", *, storage: Storage = "auto
     Sizes are checked against ``memory_budget`` bytes (default :func:`default_memory_budget`)
     right after the preamble, before anything large is allocated.
     """
-    budget = default_memory_budget() if memory_budget is None else memory_budget
+    budget = Budget.default(memory_budget)
     clean = _COMMENT.sub("", normalize_newlines(text))
     first = _FIRST_BODY_TOKEN.search(clean)
     split = first.start() if first else len(clean)
@@ -139,7 +148,7 @@ def parse_pomdp(text: str, source: str = "<string>", *, storage: Storage = "auto
                  head.discount, head.start, T, O, rules, source)
 
 
-def _check_budget(head: _Preamble, storage: Storage, budget: int, source: str) -> None:
+def _check_budget(head: _Preamble, storage: Storage, budget: Budget, source: str) -> None:
     S, A, Z = head.num("state"), head.num("action"), head.num("observation")
     needed = 8 * (A * S + S)  # R and the start belief
     for cols in (S, Z):
@@ -147,11 +156,11 @@ def _check_budget(head: _Preamble, storage: Storage, budget: int, source: str) -
         sparse_floor = 12 * S + 8 * (S + 1)  # one number per row, and the row pointers
         use_dense = storage == "dense" or (storage == "auto" and S * cols <= DENSE_LIMIT)
         needed += A * (dense if use_dense else sparse_floor)
-    if needed > budget:
-        raise MemoryBudgetError(
-            f"{source}: {S} states, {A} actions and {Z} observations need at least "
-            f"{needed:,} bytes with {storage} storage; the memory budget is {budget:,} bytes "
-            "(read with storage='sparse', or a larger memory_budget)")
+    budget.check(source, f"{S} states, {A} actions and {Z} observations with {storage} storage",
+                 [Cost("bytes of T, O and R", needed, 1), Cost("states", S, *_STATE),
+                  Cost("state-actions", S * A, *_STATE_ACTION), Cost("actions", A, *_ACTION),
+                  Cost("observations", Z, *_OBSERVATION)],
+                 "read with storage='sparse'" if storage == "dense" else "")
 
 
 @dataclass
@@ -168,7 +177,8 @@ class _Preamble:
         return len(self.names[kind])
 
     @staticmethod
-    def parse(cur: Cursor, end: Token | None, budget: int, end_hint: str | None) -> _Preamble:
+    def parse(cur: Cursor, end: Token | None, budget: Budget, end_hint: str | None
+              ) -> _Preamble:
         """The preamble from ``cur``, whose last token is ``end``, the first T, O or R (if any);
         a count whose names alone would pass ``budget`` bytes is refused before they are made.
         ``end_hint`` says what is wrong with ``end`` if the preamble is short there."""
@@ -208,16 +218,13 @@ class _Preamble:
             head.start = np.full(head.num("state"), 1.0 / head.num("state"))
         return head
 
-    def _declare(self, cur: Cursor, kind: str, budget: int) -> None:
+    def _declare(self, cur: Cursor, kind: str, budget: Budget) -> None:
         first = cur.next(f"a number of {kind}s or their names")
         if _INDEX.fullmatch(first.text):
             count = int(first.text)
             if count < 1:
                 raise cur.error(first, f"a positive number of {kind}s")
-            if count * _BYTES_PER_NAME > budget:
-                raise MemoryBudgetError(
-                    f"{cur.source}: {count} {kind}s: their names alone need "
-                    f"{count * _BYTES_PER_NAME:,} bytes; the memory budget is {budget:,} bytes")
+            budget.check(cur.source, f"naming {count} {kind}s", [Cost(f"{kind}s", count, *_NAME)])
             names = tuple(str(i) for i in range(count))
         else:
             cur.i -= 1
@@ -340,8 +347,11 @@ def _bulk(cur: Cursor, n: int, number: re.Pattern[str]) -> np.ndarray | None:
     texts = [t.text for t in cur.tokens[cur.i:cur.i + n]]
     if len(texts) < n or not number.fullmatch(" ".join(texts)):
         return None
+    values = np.array(list(map(float, texts)))
+    if not (np.abs(values) <= LARGEST).all():
+        return None  # one by one, to say which
     cur.i += n
-    return np.array(list(map(float, texts)))
+    return values
 
 
 def _probabilities(cur: Cursor, n: int, what: str) -> np.ndarray:
@@ -376,6 +386,8 @@ def _one_number(cur: Cursor, expected: str, signed: bool) -> float:
         raise cur.error(token, expected)
     if not signed and token.text[0] == "-":
         raise cur.error(token, "a probability from 0 to 1", "probabilities are not negative")
+    if not abs(float(token.text)) <= LARGEST:
+        raise cur.error(token, f"a number of magnitude at most {LARGEST:g}", LARGEST_HINT)
     return sign * float(token.text)
 
 
@@ -410,11 +422,21 @@ def _columns(indices: tuple[np.ndarray | int, ...], v: np.ndarray,
 class _Table:
     """The T or O entries of a file, wildcards unexpanded, with whole-matrix sets that clear."""
 
-    def __init__(self, kind: str, source: str, budget: int) -> None:
+    def __init__(self, kind: str, source: str, budget: Budget) -> None:
         self.kind, self.source, self.budget = kind, source, budget
+        self.pending = 0
         self.single: list[tuple[int, int, int, float, int, int]] = []
         self.chunks: list[tuple[np.ndarray, ...]] = []
         self.clears: list[tuple[int, int, int]] = []
+
+    def charge(self, entries: int, *, pending: bool = True) -> None:
+        """Refuse ``entries`` entries past the budget: ``pending`` ones (whole-matrix
+        ``uniform``, before they are made) add up; else the expansion of them all."""
+        if pending:
+            self.pending += entries
+            entries = self.pending
+        self.budget.check(self.source, f"expanding the {self.kind} entries to {entries:,} numbers",
+                          [Cost(f"{self.kind} entries", entries, *_ENTRY)])
 
     def entry(self, a: int, r: int, c: int, v: float, line: int, seq: int) -> None:
         self.single.append((a, r, c, v, line, seq))
@@ -485,11 +507,7 @@ class _Table:
         for f, size in zip((a, r, c), sizes, strict=True):
             counts *= np.where(f[wild] == WILDCARD, size, 1)
         total = int(counts.sum()) + a.size - counts.size
-        if total * _BYTES_PER_ENTRY > self.budget:
-            raise MemoryBudgetError(
-                f"{self.source}: the {self.kind} entries expand to {total:,} numbers "
-                f"({total * _BYTES_PER_ENTRY:,} bytes to sort); the memory budget is "
-                f"{self.budget:,} bytes")
+        self.charge(total, pending=False)
         if not counts.size:
             return columns
         origin = np.repeat(np.flatnonzero(wild), counts)
@@ -546,7 +564,7 @@ class _Rules:
 class _Body:
     """The T, O and R statements after the preamble."""
 
-    def __init__(self, head: _Preamble, source: str, text: str, budget: int) -> None:
+    def __init__(self, head: _Preamble, source: str, text: str, budget: Budget) -> None:
         self.head, self.source, self.text = head, source, text
         self.T = _Table("T", source, budget)
         self.O = _Table("O", source, budget)
@@ -585,10 +603,11 @@ class _Body:
             picked = np.flatnonzero(kinds == kind)
             sel = list(map(rows.__getitem__, picked.tolist()))
             ids = [_resolve(list(map(itemgetter(k), sel)), lookup[name]) for k, name in ids_at]
-            ok = np.logical_and.reduce([x != _MISSING for x in ids])
-            fast[picked[~ok]] = False
             value = np.fromiter(map(float, map(itemgetter(ids_at[-1][0] + 1), sel)),
                                 dtype=np.float64, count=len(sel))
+            # a name not declared, or a number too large: the token parser says where
+            ok = np.logical_and.reduce([x != _MISSING for x in ids] + [np.abs(value) <= LARGEST])
+            fast[picked[~ok]] = False
             table.block(*(x[ok] for x in ids), value[ok], picked[ok] + first_line, 0)
         generic = [i for i in np.flatnonzero(~fast).tolist() if lines[i].strip()]
         rows_taken = self._rows(lines, generic, first_line, lookup)
@@ -631,10 +650,12 @@ class _Body:
                 continue
             at, a, r, values = zip(*found[kind], strict=True)
             n = width[kind]
+            numbers = np.array(list(map(float, chain.from_iterable(values)))).reshape(-1, n)
+            good = np.flatnonzero((np.abs(numbers) <= LARGEST).all(axis=1))  # others: located
+            at, a, r = (np.asarray(x)[good] for x in (at, a, r))
             table.block(np.repeat(a, n), np.repeat(r, n), np.tile(np.arange(n), len(at)),
-                        np.array(list(map(float, chain.from_iterable(values)))),
-                        np.repeat(np.array(at) + first_line, n), 0)
-            taken.extend(at)
+                        numbers[good].ravel(), np.repeat(at + first_line, n), 0)
+            taken.extend(at.tolist())
         return taken
 
     def _parse_generic(self) -> None:
@@ -735,6 +756,7 @@ class _Body:
         table.clear(a, line, seq)
         if token is not None and token.text == "uniform":
             cur.i += 1
+            table.charge(rows * cols * (self.head.num("action") if a == WILDCARD else 1))
             table.block(a, np.repeat(np.arange(rows), cols), np.tile(np.arange(cols), rows),
                         np.full(rows * cols, 1.0 / cols), line, seq)
         elif token is not None and token.text == "identity" and table is self.T:

@@ -29,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vigia.errors import VigiaError, did_you_mean
+from vigia.core.io import read_text
+from vigia.errors import did_you_mean
 from vigia.formats.lexer import Cursor, Token, tokenize
 from vigia.model.factored import (
     NOMINAL,
@@ -69,12 +70,7 @@ def is_factored(text: str) -> bool:
 
 def read_factored(path: str | Path) -> FactoredModel:
     """Parse the factored file at ``path``."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise VigiaError(f"cannot read {path}: {error.strerror or error}") from None
-    return parse_factored(text, source=str(path))
+    return parse_factored(read_text(path, what="model"), source=str(path))
 
 
 def parse_factored(text: str, source: str = "<string>") -> FactoredModel:

@@ -13,6 +13,12 @@ from typing import NamedTuple
 
 from vigia.errors import ParseError
 
+#: The largest magnitude a number in a model file may have: beyond it an expected reward (a sum
+#: of products with row sums up to 1 + ROW_TOLERANCE) could overflow to inf (1.797e308 does).
+LARGEST = 1e306
+#: What an error about a larger number suggests.
+LARGEST_HINT = ("larger numbers (or inf) would make expected rewards or values overflow; "
+                "scale the rewards down")
 _TOKEN = re.compile(r"[^\s:#]+|:")
 _NUMBER = re.compile(r"[+-]?\d+\.?\d*(?:[eE][+-]?\d+)?")
 _LEADING_DOT = re.compile(r"[+-]?\.\d")
@@ -90,9 +96,12 @@ class Cursor:
         return False
 
     def number(self, expected: str = "a number") -> float:
+        """The next token as a number of magnitude at most :data:`LARGEST`."""
         token = self.next(expected)
         if not token.is_number:
             raise self.error(token, expected)
+        if not abs(float(token.text)) <= LARGEST:
+            raise self.error(token, f"{expected} of magnitude at most {LARGEST:g}", LARGEST_HINT)
         return float(token.text)
 
     def error(self, token: Token | None, expected: str, hint: str | None = None) -> ParseError:

@@ -10,7 +10,6 @@ dense ``numpy.ndarray`` or a ``scipy.sparse.csr_array``; :func:`choose_storage` 
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -18,6 +17,7 @@ from typing import Literal
 import numpy as np
 import scipy.sparse as sp
 
+from vigia.core.io import Budget
 from vigia.errors import ModelError, UnknownNameError
 
 Matrix = np.ndarray | sp.csr_array
@@ -31,11 +31,9 @@ WILDCARD = -1
 
 
 def default_memory_budget() -> int:
-    """Half the machine's physical memory: the most a model may take unless told otherwise."""
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
-    except (ValueError, OSError, AttributeError):
-        return 8 << 30
+    """Half the machine's physical memory (or ``VIGIA_MEMORY_BUDGET``): the most a model may
+    take unless told otherwise (see :class:`vigia.core.io.Budget`)."""
+    return Budget.default().bytes
 
 
 @dataclass(frozen=True, eq=False)
@@ -224,6 +222,10 @@ def consistency_problems(model: POMDP, tol: float = ROW_TOLERANCE) -> list[str]:
             found.append(f"reward entries name a {field_name} index outside 0..{bound - 1}")
     if r.value.size and not np.all(np.isfinite(r.value)):
         found.append("reward entries have non-finite values")
+    elif not found and not np.all(np.isfinite(model.R)):
+        a, s = np.argwhere(~np.isfinite(model.R))[0]
+        found.append(f"the expected reward of {model.actions[a]!r} in {model.states[s]!r} is "
+                     f"{model.R[a, s]} (the rewards overflow: scale them down)")
     return found
 
 
