@@ -28,7 +28,6 @@ order), or ``none``.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
@@ -36,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from vigia.belief import BeliefUpdater
+from vigia.core.io import Budget, Cost, parse_toml, read_text
 from vigia.decision import Decisor
 from vigia.errors import ConfigError, UnknownNameError, VigiaError
 from vigia.model import POMDP
@@ -44,6 +44,10 @@ from vigia.model.joint import component_marginals, observation_index
 
 #: How many of the most likely states a step shows.
 TOP_STATES = 3
+#: What one step of a replay costs beyond its belief of 8 bytes a state (bytes, CPU seconds;
+#: the robot model's steps, measured with benchmarks/bench_budget.py): the decision, the
+#: update, the Step with its marginals and top states.
+_STEP = (1600, 80e-6)
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,8 @@ class Script:
     expect: tuple[str, ...] | None = None
     #: The strategy ``expect`` is for.
     decisor: str = "MLS"
+    #: The file (or shipped name) it was read from, for messages.
+    source: str = "<script>"
 
     @property
     def first_phase(self) -> str:
@@ -104,19 +110,16 @@ def load_script(spec: str | Path) -> Script:
     """The script ``spec`` names: a shipped name (``blocked-corridor``) or a TOML file's path."""
     if str(spec) in shipped_scripts():
         resource = files("vigia.data").joinpath("scripts").joinpath(f"{spec}.toml")
-        return parse_script(resource.read_text(encoding="utf-8"), str(spec))
+        return parse_script(read_text(resource, what="script"), str(spec))
     path = Path(spec)
     if not path.is_file():
         raise UnknownNameError("script (a shipped name or a file)", str(spec), shipped_scripts())
-    return parse_script(path.read_text(encoding="utf-8"), str(path))
+    return parse_script(read_text(path, what="script"), str(path))
 
 
 def parse_script(text: str, source: str) -> Script:
     """Read a script's TOML text; every mistake is a :class:`ConfigError` naming ``source``."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{source}: not valid TOML: {error}") from None
+    data = parse_toml(text, source)
     known = {"description", "steps", "decisor", "expect", "phases"}
     for key in data:
         if key not in known:
@@ -147,7 +150,7 @@ def parse_script(text: str, source: str) -> Script:
         raise ConfigError(f"{source}: 'decisor' must be a strategy name, found {decisor!r}")
     description = str(data.get("description", ""))
     return Script(Path(source).stem if source.endswith(".toml") else source, description, steps,
-                  phases, tuple(expect) if expect is not None else None, decisor)
+                  phases, tuple(expect) if expect is not None else None, decisor, source)
 
 
 def _outcome(value: object, where: str) -> Outcome:
@@ -184,11 +187,11 @@ def check_script(script: Script, model: POMDP) -> None:
     or an observation its action can never make."""
     for action in script.expect or ():
         if action not in model.actions:
-            raise ConfigError(f"script {script.name}: expect: "
+            raise ConfigError(f"{script.source}: expect: "
                               f"{UnknownNameError('action', action, model.actions)}")
     for phase, table in script.phases.items():
         for action, outcome in table.items():
-            where = f"script {script.name}: phases.{phase}.{action}"
+            where = f"{script.source}: phases.{phase}.{action}"
             if action not in model.actions:
                 raise ConfigError(f"{where}: {UnknownNameError('action', action, model.actions)}")
             z = _observation(model, outcome.observation, where)
@@ -200,6 +203,9 @@ def check_script(script: Script, model: POMDP) -> None:
 def replay(script: Script, model: POMDP, decisor: Decisor) -> list[Step]:
     """Run ``script`` on ``model``: the decisor acts from the exact belief, the script answers."""
     check_script(script, model)
+    Budget.default().check(script.source, f"{script.steps} steps of {model.num_states} states",
+                           [Cost("steps", script.steps, _STEP[0] + 8 * model.num_states,
+                                 _STEP[1])], "lower 'steps'")
     updater = BeliefUpdater(model)
     belief = model.start.copy()
     phase = script.first_phase
@@ -208,7 +214,7 @@ def replay(script: Script, model: POMDP, decisor: Decisor) -> list[Step]:
         decision = decisor.decide(belief)
         action = model.actions[decision.action]
         outcome = script.phases[phase].get(action) or _only_outcome(model, decision.action)
-        where = f"script {script.name}, step {index}, phase {phase}"
+        where = f"{script.source}: step {index}, phase {phase}"
         if outcome is None:
             raise ConfigError(f"{where}: the decisor chose {action} ({decision.reason}), and the "
                               f"script does not say what the world returns for it; add "

@@ -103,4 +103,4 @@ def test_an_observation_the_belief_rules_out_is_a_message(tmp_path, capsys):
     script.write_text('steps = 1\n[phases.a]\ngo = "X"\n')  # go can see X, but not from nominal
     assert main(["explain", str(script), "--model", str(model)]) == 2
     err = capsys.readouterr().err
-    assert "script s, step 1, phase a: " in err and "'X' has probability 0" in err
+    assert "s.toml: step 1, phase a: " in err and "'X' has probability 0" in err

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from vigia.errors import ConfigError
+from vigia.errors import ConfigError, ReadError
 from vigia.monitors import (
     MONITOR_KINDS,
     LoopMonitor,
@@ -54,7 +54,7 @@ def test_a_kind_can_run_twice_under_two_names(tmp_path):
     ("[monitors]\nEPS = 1\n", r"\[monitors.EPS\] must be a table of parameters, got 1"),
     ("monitors = 2\n", r"'monitors' must be a table of \[monitors.NAME\] tables"),
     ("[monitor.EPS]\n", r"m.toml: unknown section \[monitor\] \(did you mean 'monitors'\?\)"),
-    ("[monitors.EPS\nradius = 1\n", r"m.toml: not valid TOML: .*line 1, column"),
+    ("[monitors.EPS\nradius = 1\n", r"m.toml:1:14: not valid TOML: Expected .]. at the end"),
 ])
 def test_bad_configs_name_file_key_and_fix(tmp_path, text, message):
     path = tmp_path / "m.toml"
@@ -63,8 +63,8 @@ def test_bad_configs_name_file_key_and_fix(tmp_path, text, message):
         load_monitors(path)
 
 
-def test_a_missing_config_file_is_a_config_error(tmp_path):
-    with pytest.raises(ConfigError, match=r"nothere.toml: cannot read the config"):
+def test_a_missing_config_file_is_a_read_error(tmp_path):
+    with pytest.raises(ReadError, match=r"nothere.toml: cannot read the config: No such file"):
         load_monitors(tmp_path / "nothere.toml")
 
 

@@ -107,12 +107,12 @@ def test_a_crash_keeps_every_line_written(robot, corridor, tmp_path):
 
 def test_a_trace_damaged_before_its_last_line_is_a_parse_error(tmp_path):
     path = tmp_path / "trace.jsonl"
-    path.write_text('{"kind": "run"}\n{"kind": "st\n{"kind": "end"}\n')
+    path.write_text('{"kind": "run", "t_start": 0}\n{"kind": "st\n{"kind": "end"}\n')
     with pytest.raises(ParseError, match=r"trace.jsonl:2:10: found '\"st', expected one JSON "
                                          r"object a line"):
         read_trace(path)
-    path.write_text('{"kind": "run"}\n{"kind": "st')  # cut by a crash: the rest is read
-    assert read_trace(path) == [{"kind": "run"}]
+    path.write_text('{"kind": "run", "t_start": 0}\n{"kind": "st')  # cut by a crash
+    assert read_trace(path) == [{"kind": "run", "t_start": 0}]
 
 
 class Raising(Monitor):

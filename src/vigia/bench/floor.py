@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vigia.core.io import read_text
 from vigia.errors import ParseError, UnknownNameError
 
 WALL, FREE = "#", "."
@@ -104,4 +105,4 @@ def parse_floor(text: str, source: str = "<string>", *, cell: float = 0.5) -> Fl
 
 
 def read_floor(path: Path, *, cell: float = 0.5) -> Floor:
-    return parse_floor(path.read_text(encoding="utf-8"), str(path), cell=cell)
+    return parse_floor(read_text(path, what="floor"), str(path), cell=cell)

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -25,6 +23,7 @@ from vigia.bench.controller import ControllerSpec
 from vigia.bench.floor import Floor, read_floor
 from vigia.bench.localization import LocalizationSpec
 from vigia.bench.simulation import Obstacle, RobotSpec
+from vigia.core.io import parse_toml, read_text
 from vigia.errors import ConfigError, UnknownNameError, did_you_mean
 from vigia.monitors.config import read_config
 
@@ -114,14 +113,7 @@ def load_scenario(name: str) -> Scenario:
     :class:`ConfigError` naming the file and the key."""
     path = scenario_path(name)
     source = str(path)
-    text = path.read_text(encoding="utf-8")
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        where = re.search(r"\(at line (\d+), column (\d+)\)", str(error))
-        line, col = (where[1], where[2]) if where else (text.count("\n") + 1, 1)
-        raise ConfigError(f"{source}:{line}:{col}: not valid TOML: "
-                          f"{str(error).split(' (at')[0]}") from None
+    table = parse_toml(read_text(path, what="scenario"), source)
     try:
         return _scenario(path.stem, table, source, path.parent)
     except ConfigError as error:

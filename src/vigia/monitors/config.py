@@ -9,10 +9,10 @@ hold a ``[supervisor]`` table (read by :class:`vigia.supervisor.SupervisorConfig
 
 from __future__ import annotations
 
-import tomllib
 from importlib import resources
 from pathlib import Path
 
+from vigia.core.io import parse_toml, read_text
 from vigia.errors import ConfigError, did_you_mean
 from vigia.monitors.base import Monitor
 from vigia.monitors.epm import MotionProgressMonitor
@@ -34,17 +34,11 @@ def read_config(path: str | Path | None = None) -> tuple[dict[str, object], str]
     """The parsed TOML file ``path`` (vigia's default config when ``None``) and its name."""
     if path is None:
         source = f"<vigia>/data/{DEFAULT_CONFIG}"
-        text = (resources.files("vigia") / "data" / DEFAULT_CONFIG).read_text("utf-8")
+        text = read_text(resources.files("vigia") / "data" / DEFAULT_CONFIG, what="config")
     else:
         source = str(path)
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as error:
-            raise ConfigError(f"{source}: cannot read the config: {error.strerror}") from None
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{source}: not valid TOML: {error}") from None
+        text = read_text(path, what="config")
+    table = parse_toml(text, source)
     for key in table:
         if key not in SECTIONS:
             raise ConfigError(f"{source}: unknown section [{key}]{did_you_mean(key, SECTIONS)}; "

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TextIO
 
+from vigia.core.io import parse_json, read_text
 from vigia.errors import ParseError
 from vigia.supervisor.telemetry import Telemetry
 
@@ -118,18 +119,48 @@ class JsonlTrace:
             self._stream.close()
 
 
+#: The keys each kind of record must have, with their JSON types (a float key takes an int
+#: too); keys not listed (``truth``, what later versions add) are kept unchecked.
+SCHEMA: dict[str, dict[str, tuple[type, ...]]] = {
+    "run": {"t_start": (float, int)},
+    "step": {"index": (int,), "t_start": (float, int), "t_end": (float, int), "action": (str,),
+             "ended_by": (str,), "outcome": (list,), "observation": (str,),
+             "top_states": (list,), "marginals": (dict,), "next_action": (str,),
+             "reason": (str,)},
+    "end": {"reason": (str,), "t_end": (float, int)},
+}
+
+
 def read_trace(path: str | Path) -> list[dict[str, object]]:
-    """The records of a JSON-lines trace, in order. A last line cut by a crash is left out; any
-    other line that is not JSON is a :class:`~vigia.errors.ParseError` (the file was damaged)."""
-    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    """The records of a JSON-lines trace, in order, each checked against :data:`SCHEMA`. A last
+    line cut by a crash is left out; any other line that is not a record is a
+    :class:`~vigia.errors.ParseError` (the file was damaged)."""
+    source = str(path)
+    text = read_text(path, what="trace", hint="vigia run --trace FILE writes one")
+    lines = text.splitlines()
     records = []
     for number, line in enumerate(lines, 1):
         try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError as error:
-            if number == len(lines):
+            record = parse_json(line, f"{source}:{number}")
+        except ParseError as error:
+            if number == len(lines) and not text.endswith("\n"):
                 break
-            raise ParseError(str(path), number, error.colno, repr(line[error.pos:][:20]),
-                             "one JSON object a line", "the trace was damaged after it was "
-                             "written; only its last line can be cut by a crash") from None
+            raise ParseError(source, number, error.col, error.found, "one JSON object a line",
+                             "the trace was damaged after it was written; only its last line "
+                             "can be cut by a crash") from None
+        records.append(_checked_record(record, source, number))
     return records
+
+
+def _checked_record(record: object, source: str, line: int) -> dict[str, object]:
+    if not isinstance(record, dict) or record.get("kind") not in SCHEMA:
+        kind = record.get("kind") if isinstance(record, dict) else type(record).__name__
+        raise ParseError(source, line, 1, f"a record of kind {kind!r}",
+                         f"an object with \"kind\" one of {', '.join(SCHEMA)}")
+    for key, types in SCHEMA[str(record["kind"])].items():
+        value = record.get(key)
+        if not isinstance(value, types) or isinstance(value, bool):
+            found = f"{key}: {value!r}" if key in record else f"no {key!r}"
+            raise ParseError(source, line, 1, found, f"a {record['kind']} record with {key!r} "
+                             f"a {' or '.join(t.__name__ for t in types)}")
+    return record
