@@ -27,6 +27,7 @@ joint index, so a model with 60 monitors is fine.
 from __future__ import annotations
 
 import heapq
+import math
 from collections.abc import Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -118,7 +119,7 @@ class LocalLaws:
             for a in model.actions)
 
     def _table_grid(self, scope: Sequence[int], what: str) -> np.ndarray:
-        entries = int(np.prod([self.sizes[k] for k in scope]))
+        entries = math.prod(self.sizes[k] for k in scope)
         if entries > TABLE_LIMIT:
             raise ModelError(
                 f"{self.model.source}: {what} depends on {len(scope)} components ({entries} "
@@ -234,7 +235,7 @@ def forward(table: np.ndarray, members: Sequence[int], factors: Sequence[Factor]
         else:
             joint = table[..., None] * _laid_out(factor, members, K)
             table = np.moveaxis(joint.sum(axis=i), -1, i)
-    return np.ascontiguousarray(table)
+    return np.asarray(table, order="C")
 
 
 def backward(values: np.ndarray, factors: Sequence[Factor]) -> np.ndarray:
@@ -256,7 +257,7 @@ def backward(values: np.ndarray, factors: Sequence[Factor]) -> np.ndarray:
         else:
             moved = np.expand_dims(np.moveaxis(values, k, -1), k)
             values = (moved * _laid_out(factor, members, factor.table.shape[-1])).sum(axis=-1)
-    return np.ascontiguousarray(values)
+    return np.asarray(values, order="C")
 
 
 def _general(table: np.ndarray, labels: list[Hashable], out: list[Hashable],
@@ -316,7 +317,7 @@ class JunctionTree:
         #: The clique each table is multiplied into: that of its first variable eliminated.
         self.home = [min(position[v] for v in s) if s else -1 for s in scopes]
         self.scopes = [tuple(s) for s in scopes]
-        self.largest = max((int(np.prod([sizes[v] for v in c])) for c in cliques), default=1)
+        self.largest = max((math.prod(sizes[v] for v in c) for c in cliques), default=1)
         self._assigned: list[list[tuple[int, tuple[int, ...]]]] = [[] for _ in cliques]
         for t, (scope, home) in enumerate(zip(self.scopes, self.home, strict=True)):
             if home >= 0:
@@ -467,7 +468,7 @@ class FactoredFilter:
             self.clusters = default_clusters(self.laws)
         else:
             self.clusters = self._named_clusters(clusters)
-        self._trees: dict[int, JunctionTree] = {}
+        self._trees: dict[int, JunctionTree | None] = {}
         self._orders: dict[tuple[int, int], list[int] | None] = {}
         self._obs_index = {c.name: j for j, c in enumerate(model.observation_components)}
 
@@ -489,7 +490,7 @@ class FactoredFilter:
         n, S = len(self.sizes), self.model.num_states
         if self.method == "exact":
             return f"factored exact: the joint over {n} components ({S} states) as a tensor"
-        widest = max(int(np.prod([self.sizes[k] for k in c])) for c in self.clusters)
+        widest = max(math.prod(self.sizes[k] for k in c) for c in self.clusters)
         trees = [self._tree(a) for a in range(len(self.model.actions))]
         sequential = [self.model.actions[a] for a, t in enumerate(trees)
                       if t.largest > CLIQUE_LIMIT]
@@ -587,30 +588,42 @@ class FactoredFilter:
                 and all(isinstance(v, int | np.integer) for v in observation)):
             observation = self.observation(observation)  # type: ignore[arg-type]
         values = tuple(int(v) for v in observation)  # type: ignore[union-attr]
-        predicted = self.predict(belief, a)
         likelihoods = self._likelihoods(a, values)
-        if predicted.exact:
-            tensor = predicted.tables[0].copy()
+        if belief.exact:
+            tensor = self.predict(belief, a).tables[0]
             for scope, table in likelihoods:
                 shape = [self.sizes[k] if k in scope else 1 for k in range(tensor.ndim)]
                 tensor *= table.reshape(shape)
             total = float(tensor.sum())
             self._check(total, a, values)
-            return FactoredBelief(predicted.clusters, (tensor / total,))
+            return FactoredBelief(belief.clusters, (tensor / total,))
+        tree = self._two_slice(a)
+        if tree is not None:  # parents across clusters: condition on x and y together
+            n, ones = len(self.sizes), [np.ones([self.sizes[k] for k in c]) for c in self.clusters]
+            tables = [*belief.tables, *(f.table for f in self.laws.transitions[a]),
+                      *(t for _, t in likelihoods), *ones]
+            return self._project(tree, tables, len(tables) - len(ones), n, a, values)
+        predicted = self.predict(belief, a)
         tree = self._tree(a)
         if tree.largest > CLIQUE_LIMIT:
             return self._sequential(predicted, likelihoods, a, values)
-        homes = tree.home[:len(predicted.clusters)]
-        cliques, total = tree.calibrate([*predicted.tables, *(t for _, t in likelihoods)],
-                                        sorted(set(homes)))
+        return self._project(tree, [*predicted.tables, *(t for _, t in likelihoods)], 0, 0, a,
+                             values)
+
+    def _project(self, tree: JunctionTree, tables: list[np.ndarray], first: int, offset: int,
+                 a: int, values: Sequence[int]) -> FactoredBelief:
+        """The clusters' marginals of the product of ``tables``: those of the clusters' own
+        tables, from ``tables[first]`` on, over the variables ``offset + k``."""
+        homes = tree.home[first:first + len(self.clusters)]
+        cliques, total = tree.calibrate(tables, sorted(set(homes)))
         self._check(total, a, values)
-        tables = []
-        for cluster, home in zip(predicted.clusters, homes, strict=True):
+        out = []
+        for cluster, home in zip(self.clusters, homes, strict=True):
             clique = tree.cliques[home]
-            drop = tuple(i for i, v in enumerate(clique) if v not in cluster)
+            drop = tuple(i for i, v in enumerate(clique) if v - offset not in cluster)
             marginal = cliques[home].sum(axis=drop)
-            tables.append(marginal / marginal.sum())
-        return FactoredBelief(predicted.clusters, tuple(tables))
+            out.append(marginal / marginal.sum())
+        return FactoredBelief(self.clusters, tuple(out))
 
     def _likelihoods(self, a: int, values: Sequence[int]
                      ) -> list[tuple[tuple[int, ...], np.ndarray]]:
@@ -620,8 +633,30 @@ class FactoredFilter:
                 if values[j] != 0:
                     self._check(0.0, a, values)
                 continue
-            out.append((factor.scope, np.ascontiguousarray(factor.table[..., values[j]])))
+            out.append((factor.scope, np.asarray(factor.table[..., values[j]], order="C")))
         return out
+
+    def _two_slice(self, a: int) -> JunctionTree | None:
+        """Where some component's parents lie in another cluster, the junction tree over the
+        current (``k``) and next (``n + k``) values together: projecting the prediction first
+        would add an error Boyen and Koller's scheme does not have. ``None`` where every
+        cluster holds its components' parents (the prediction is then a product already) or
+        the tree would exceed :data:`CLIQUE_LIMIT` (then: predict, project, condition)."""
+        key = -1 - a
+        if key not in self._trees:
+            factors = self.laws.transitions[a]
+            where = {k: i for i, c in enumerate(self.clusters) for k in c}
+            if all(where[p] == where[k] for k, f in enumerate(factors) for p in f.scope):
+                self._trees[key] = None
+            else:
+                n = len(self.sizes)
+                scopes = [*self.clusters, *((*f.scope, n + k) for k, f in enumerate(factors)),
+                          *(tuple(n + v for v in f.scope)
+                            for f in self.laws.observations[a] if f is not None),
+                          *(tuple(n + v for v in c) for c in self.clusters)]
+                tree = JunctionTree(self.sizes * 2, scopes)
+                self._trees[key] = tree if tree.largest <= CLIQUE_LIMIT else None
+        return self._trees[key]
 
     def _tree(self, a: int) -> JunctionTree:
         tree = self._trees.get(a)
@@ -693,7 +728,7 @@ def default_clusters(laws: LocalLaws) -> tuple[tuple[int, ...], ...]:
         return k
 
     def states(r: int) -> int:
-        return int(np.prod([laws.sizes[k] for k in range(n) if root(k) == r]))
+        return math.prod(laws.sizes[k] for k in range(n) if root(k) == r)
 
     for per_action in laws.transitions:
         for k, factor in enumerate(per_action):

@@ -17,6 +17,7 @@ mixed-radix with the first component least significant, so index 0 is ``nominal`
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -182,11 +183,11 @@ class FactoredModel:
 
     @property
     def num_states(self) -> int:
-        return int(np.prod([len(c.values) for c in self.components]))
+        return math.prod(len(c.values) for c in self.components)  # np.prod overflows at 2^63
 
     @property
     def num_observations(self) -> int:
-        return int(np.prod([len(c.values) for c in self.observation_components]))
+        return math.prod(len(c.values) for c in self.observation_components)
 
     def flat_numbers(self) -> int:
         """How many numbers the flat model's ``T`` and ``O`` hold: ``S*A*S + S*A*Z``."""

@@ -14,6 +14,7 @@ all actions are stacked into one ``(A*S, S)`` CSR matrix, and each sweep is one 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,12 +67,20 @@ def value_iteration(model: POMDP, *, epsilon: float = 1e-6,
     ``max_iterations`` (default :data:`UNDISCOUNTED_ITERATION_CAP`) with an
     :class:`MDPConvergenceWarning`. Ties in the policy go to the lowest action index.
     """
+    S, A = model.num_states, model.num_actions
+    P = _stacked_transitions(model)
+    return iterate_values(model.R, lambda V: (P @ V).reshape(A, S), float(model.discount),
+                          epsilon=epsilon, max_iterations=max_iterations, source=model.source)
+
+
+def iterate_values(R: np.ndarray, expect: Callable[[np.ndarray], np.ndarray], g: float, *,
+                   epsilon: float = 1e-6, max_iterations: int | None = None,
+                   source: str = "<model>") -> MDPSolution:
+    """Value iteration given ``R (A, S)`` and ``expect(V) = (A, S)`` of ``E[V(s') | s, a]``:
+    the flat COMDP's and the factored one's (:mod:`vigia.solvers.factored`) one loop."""
     if not epsilon > 0:
         raise VigiaError(f"epsilon must be positive, not {epsilon!r}")
-    g = float(model.discount)
-    S, A = model.num_states, model.num_actions
-    R = model.R
-    P = _stacked_transitions(model)
+    S = R.shape[1]
     if max_iterations is None:
         max_iterations = UNDISCOUNTED_ITERATION_CAP if g >= 1.0 else 10**7
     V = np.zeros(S)
@@ -79,7 +88,7 @@ def value_iteration(model: POMDP, *, epsilon: float = 1e-6,
     iterations = 0
     while iterations < max_iterations:
         iterations += 1
-        new = (R + g * (P @ V).reshape(A, S)).max(axis=0)
+        new = (R + g * expect(V)).max(axis=0)
         d = new - V
         V = new
         if g < 1.0:
@@ -94,15 +103,15 @@ def value_iteration(model: POMDP, *, epsilon: float = 1e-6,
     else:
         if g < 1.0:
             raise VigiaError(
-                f"{model.source}: value iteration did not reach epsilon={epsilon:g} in "
+                f"{source}: value iteration did not reach epsilon={epsilon:g} in "
                 f"{max_iterations} sweeps (bound {error_bound:.3g}); raise max_iterations"
             )
         warnings.warn(
-            f"{model.source}: discount 1 and values still changing after {max_iterations} "
+            f"{source}: discount 1 and values still changing after {max_iterations} "
             f"sweeps: the values are those of a horizon of {max_iterations} steps (the infinite-"
             "horizon total reward may be unbounded); use a discount below 1 for a bound",
-            MDPConvergenceWarning, stacklevel=2,
+            MDPConvergenceWarning, stacklevel=3,
         )
-    Q = R + g * (P @ V).reshape(A, S)
+    Q = R + g * expect(V)
     policy = first_best(Q, axis=0).astype(np.int64)
     return MDPSolution(V, Q, policy, iterations, float(error_bound if g < 1.0 else np.inf), g)
