@@ -104,21 +104,29 @@ def test_a_topic_of_the_wrong_type_is_an_error(tmp_path, write_bag, corridor_tel
         read_bag(folder)
 
 
-@pytest.mark.parametrize("storage", STORAGES)
+@pytest.mark.parametrize(("storage", "message"), [
+    ("mcap", r"run.mcap: the recording was cut before its first whole chunk"),
+    ("sqlite3", r"cannot read the bag: ReaderError: .*malformed .*is it truncated")])
 def test_a_truncated_bag_is_an_error_that_says_so(tmp_path, write_bag, corridor_telemetry,
-                                                  storage):
+                                                  storage, message):
     folder = write_bag(tmp_path / "run", corridor_telemetry(20.0), storage=storage)
     data = next(f for f in folder.iterdir() if f.suffix in (".mcap", ".db3"))
     with open(data, "r+b") as f:
         f.truncate(os.path.getsize(data) // 2)
-    with pytest.raises(BagError, match=r"cannot read the bag: ReaderError: .*is it truncated"):
+    with pytest.raises(BagError, match=message):
         read_bag(folder)
 
 
-def test_missing_metadata_and_missing_bag(tmp_path, write_bag, corridor_telemetry):
+def test_missing_metadata_reads_the_one_storage_file_and_says_so(tmp_path, write_bag,
+                                                                 corridor_telemetry):
     folder = write_bag(tmp_path / "run", corridor_telemetry(1.0))
     (folder / "metadata.yaml").unlink()
-    with pytest.raises(BagError, match=r"cannot read the bag: .*metadata.*ros2 bag reindex"):
+    bag = read_bag(folder)
+    assert len(bag.samples) == 11
+    assert bag.warnings == ("no metadata.yaml (the recording was not closed): read run.mcap "
+                            "alone",)
+    (folder / "other.mcap").write_bytes(b"")
+    with pytest.raises(BagError, match=r"no metadata.yaml and 2 storage files .*ros2 bag reindex"):
         read_bag(folder)
     with pytest.raises(BagError, match=r"nothere: no such bag"):
         read_bag(tmp_path / "nothere")

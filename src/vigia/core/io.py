@@ -187,24 +187,26 @@ def read_text(path: str | Path | _Resource, *, what: str, budget: Budget | None 
 
 
 @contextmanager
-def foreign(source: str, what: str, hint: str = "") -> Iterator[None]:
-    """Run a third-party parser on ``source``: what it raises, but a VigiaError, becomes a
-    :class:`ReadError` naming the file and the error (the parser's types are no contract)."""
+def foreign(source: str, what: str, hint: str = "",
+            error_type: type[VigiaError] = ReadError) -> Iterator[None]:
+    """Run a third-party parser on ``source``: what it raises, but a VigiaError, becomes an
+    ``error_type`` naming the file and the error (the parser's types are no contract)."""
     tail = f" ({hint})" if hint else ""
     try:
         yield
     except VigiaError:
         raise
     except RecursionError:
-        raise ReadError(f"{source}: cannot read the {what}: it nests too deeply{tail}") from None
+        raise error_type(f"{source}: cannot read the {what}: it nests too deeply{tail}"
+                         ) from None
     except MemoryError:
-        raise ReadError(f"{source}: cannot read the {what}: a length in it asks for more memory "
-                        f"than there is{tail}") from None
+        raise error_type(f"{source}: cannot read the {what}: a length in it asks for more "
+                         f"memory than there is{tail}") from None
     except Exception as error:
         text = str(error)
         text = text if len(text) <= 200 else text[:200] + "..."
-        raise ReadError(f"{source}: cannot read the {what}: {type(error).__name__}: "
-                        f"{text}{tail}") from None
+        raise error_type(f"{source}: cannot read the {what}: {type(error).__name__}: "
+                         f"{text}{tail}") from None
 
 
 # ----------------------------------------------------------------------------- data

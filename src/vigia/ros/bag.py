@@ -24,32 +24,27 @@ degradation, listed in :attr:`Recording.warnings`:
 
 from __future__ import annotations
 
-import json
 import math
-import sqlite3
-import struct
 from collections import Counter
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from rosbags.rosbag2 import Reader
-from rosbags.rosbag2.errors import ReaderError
 from tqdm import tqdm
 
-from vigia.errors import VigiaError, did_you_mean
+from vigia.core.io import foreign, parse_json
+from vigia.errors import did_you_mean
 from vigia.monitors.base import DEFAULT_MAX_GAP
 from vigia.monitors.geometry import compose
 from vigia.ros import messages as m
+from vigia.ros.mcap import BagError, readable, scan
 from vigia.supervisor.telemetry import Telemetry
 
 TimeSource = Literal["header", "log"]
 #: The topics vigia writes about its own run (read back to replay a recorded run exactly).
 VIGIA_RUN, VIGIA_STEP, VIGIA_END = "/vigia/run", "/vigia/step", "/vigia/end"
-
-
-class BagError(VigiaError):
-    """A recording that cannot be read as robot telemetry."""
 
 
 @dataclass(frozen=True)
@@ -96,18 +91,40 @@ def read_bag(path: str | Path, *, topics: Topics = NAV2_TOPICS, time: TimeSource
     path = Path(path)
     if not path.exists():
         raise BagError(f"{path}: no such bag (give the bag's folder or its .mcap/.db3 file)")
-    try:
-        with Reader(path) as reader:
-            return _read(reader, path, topics, time, max_backwards, max_gap)
-    except (ReaderError, sqlite3.Error, struct.error, EOFError, OSError, ValueError,
-            AssertionError, KeyError, IndexError) as error:
-        raise BagError(f"{path}: cannot read the bag: {type(error).__name__}: {error} (is it "
-                       "truncated or still being written? `ros2 bag reindex` can rebuild the "
-                       "metadata of a bag that was cut short)") from None
+    target, warnings = _storage(path)
+    with foreign(str(path), "bag", "is it truncated or still being written? `ros2 bag "
+                 "reindex` can rebuild the metadata of a bag that was cut short", BagError):
+        layout = scan(target) if target.suffix == ".mcap" else None
+        if layout is not None and not layout.closed:
+            if not layout.chunks:
+                raise BagError(f"{target}: the recording was cut before its first whole chunk "
+                               f"({layout.size:,} bytes, no footer): nothing in it can be read")
+            warnings.append(f"{target.name} was not closed (the recording was cut short): read "
+                            f"up to its last whole chunk, {layout.data_end:,} of "
+                            f"{layout.size:,} bytes ({layout.chunks} chunks)")
+        with (readable(target, layout) if layout else nullcontext(target) as file,
+              Reader(file) as reader):
+            return _read(reader, path, topics, time, max_backwards, max_gap, warnings)
+
+
+def _storage(path: Path) -> tuple[Path, list[str]]:
+    """What to open for ``path``: a bag's folder, or its one storage file where its
+    ``metadata.yaml`` was never written or the file is MCAP (checked and, when cut, read up to
+    its last whole chunk)."""
+    if not path.is_dir():
+        return path, []
+    files = sorted(f for f in path.iterdir() if f.suffix in (".mcap", ".db3"))
+    if (path / "metadata.yaml").exists():
+        return (files[0] if len(files) == 1 and files[0].suffix == ".mcap" else path), []
+    if len(files) != 1:
+        raise BagError(f"{path}: no metadata.yaml and {len(files)} storage files (.mcap, .db3): "
+                       "`ros2 bag reindex` can rebuild the metadata of a bag that was cut short")
+    return files[0], [f"no metadata.yaml (the recording was not closed): read "
+                      f"{files[0].name} alone"]
 
 
 def _read(reader: Reader, path: Path, topics: Topics, time: TimeSource, max_backwards: float,
-          max_gap: float) -> Recording:
+          max_gap: float, warnings: list[str]) -> Recording:
     expected = topics.expected_types()
     present = {c.topic: c.msgtype for c in reader.connections}
     if topics.odom not in present:
@@ -117,7 +134,7 @@ def _read(reader: Reader, path: Path, topics: Topics, time: TimeSource, max_back
         raise BagError(f"{path}: no odometry topic {topics.odom!r}"
                        f"{did_you_mean(topics.odom, present)}{hint}; its topics: "
                        f"{', '.join(sorted(present)) or 'none'}")
-    skipped, warnings = {}, []
+    skipped = {}
     wanted = []
     for c in reader.connections:
         if c.topic not in expected:
@@ -152,11 +169,19 @@ def _read(reader: Reader, path: Path, topics: Topics, time: TimeSource, max_back
                         + ", ".join(f"{t} {n} missing" for t, n in sorted(short.items())))
     events.sort(key=lambda e: e[:3])
     samples = _telemetry(events, topics, time, path, max_backwards, max_gap, warnings)
-    vigia = {topic: [json.loads(e[4].data) for e in events if e[3] == topic]
+    vigia = {topic: [_record(e[4].data, path, topic) for e in events if e[3] == topic]
              for topic in (VIGIA_RUN, VIGIA_STEP, VIGIA_END)}
     return Recording(path, tuple(samples), dict(counts), skipped, tuple(warnings),
                      (vigia[VIGIA_RUN] or [None])[0], tuple(vigia[VIGIA_STEP]),
                      (vigia[VIGIA_END] or [None])[0])
+
+
+def _record(text: str, path: Path, topic: str) -> dict[str, Any]:
+    """One of vigia's JSON records on ``topic`` of the bag, which must be a JSON object."""
+    value = parse_json(text, f"{path}:{topic}")
+    if not isinstance(value, dict):
+        raise BagError(f"{path}: a message on {topic} is no JSON object: {text[:40]!r}")
+    return value
 
 
 Pose = tuple[float, float, float]

@@ -11,16 +11,25 @@ POMDP step, what the supervisor saw and did in standard types:
 - ``/vigia/action`` (``std_msgs/msg/String``): ``"NP: most likely state NNP ..."``;
 - ``/vigia/run``, ``/vigia/step``, ``/vigia/end`` (``std_msgs/msg/String``): the JSON trace
   records, from which ``vigia replay`` repeats the run exactly.
+
+A crash loses at most the last second: at the end of a POMDP step, once a second of wall time or
+of stamps has passed since the last, the recorder closes the MCAP chunk and flushes it to the
+file (sqlite3: commits). :func:`vigia.ros.read_bag` reads a bag that was never closed up to its
+last whole chunk.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import time
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 
 from vigia.ros import messages as m
 from vigia.ros.bag import NAV2_TOPICS, VIGIA_END, VIGIA_RUN, VIGIA_STEP, BagError, Topics
@@ -29,6 +38,8 @@ from vigia.supervisor.trace import StepRecord
 
 Storage = Literal["mcap", "sqlite3"]
 OK, WARN = 0, 1
+#: Seconds (of wall time, or of stamps) after which what was recorded is put in the file.
+FLUSH_EVERY = 1.0
 
 
 class BagRecorder:
@@ -54,6 +65,7 @@ class BagRecorder:
         self._plan: np.ndarray | None = None
         self._goal: tuple[float, float] | None = None
         self.unstamped = 0
+        self._flushed = (time.monotonic(), -math.inf)  # wall time, stamp
 
     def _write(self, topic: str, msgtype: str, t: float, msg: Any) -> None:
         assert self._writer is not None
@@ -106,6 +118,21 @@ class BagRecorder:
         self._write("/vigia/action", m.STRING, t,
                     m.string(f"{record.next_action}: {record.reason}"))
         self._write(VIGIA_STEP, m.STRING, t, m.string(json.dumps(record.as_json())))
+        wall, stamp = self._flushed
+        now = time.monotonic()
+        if now - wall >= FLUSH_EVERY or t - stamp >= FLUSH_EVERY:
+            self._flush(now, t)
+
+    def _flush(self, now: float, t: float) -> None:
+        """Put everything recorded so far in the file: a crash after this loses none of it."""
+        storage = self._writer.storage if self._writer is not None else None
+        if isinstance(storage, McapWriter):
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+            storage.bio.flush()
+        elif isinstance(storage, Sqlite3Writer):
+            storage.conn.commit()
+        self._flushed = (now, t)
 
     def end(self, summary: dict[str, object]) -> None:
         if self._writer is None:
