@@ -53,7 +53,10 @@ def scan(path: Path, budget: Budget | None = None) -> Layout:
     with path.open("rb") as f:
         size = f.seek(0, 2)
         f.seek(0)
-        if f.read(len(MAGIC)) != MAGIC:
+        start = f.read(len(MAGIC))
+        if len(start) < len(MAGIC) and MAGIC.startswith(start):
+            return Layout(size, False, 0, 0)  # cut before anything was written
+        if start != MAGIC:
             raise BagError(f"{path}: not an MCAP file (it does not start with the MCAP magic)")
         closed = size >= len(MAGIC) + _FOOTER_SIZE and _ends_with_footer(f, size)
         end = size - _FOOTER_SIZE if closed else size
