@@ -26,6 +26,8 @@ from vigia.errors import ImpossibleObservationError, VigiaError
 from vigia.model import POMDP
 
 OnImpossible = Literal["raise", "predict"]
+#: How far from 1 a belief passed in may sum (updates renormalize, so theirs are within 1e-12).
+BELIEF_TOLERANCE = 1e-6
 
 
 class ImpossibleObservationWarning(UserWarning):
@@ -40,13 +42,48 @@ def describe_belief(model: POMDP, belief: np.ndarray, top: int = 3) -> str:
 
 
 def as_beliefs(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
-    """``beliefs`` as a float64 array of shape ``(S,)`` (``ndim`` 1) or ``(B, S)`` (2), or a
-    :class:`~vigia.errors.VigiaError` saying what shape came instead."""
-    beliefs = np.asarray(beliefs, dtype=np.float64)
+    """``beliefs`` as a float64 array of shape ``(S,)`` (``ndim`` 1) or ``(B, S)`` (2), each a
+    distribution (entries finite and non-negative, summing to 1 within
+    :data:`BELIEF_TOLERANCE`), or a :class:`~vigia.errors.VigiaError` saying what came instead."""
+    try:
+        beliefs = np.asarray(beliefs, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise VigiaError(f"a belief must be an array of numbers: {error}") from None
     if beliefs.ndim != ndim or beliefs.shape[-1] != num_states:
         want = "(S,)" if ndim == 1 else "(B, S)"
         raise VigiaError(f"belief has shape {beliefs.shape}, expected {want} with S={num_states}")
+    sums = beliefs.sum(axis=-1)
+    bad = ~(np.abs(sums - 1.0) <= BELIEF_TOLERANCE)  # nan and inf too
+    negative = beliefs.min(axis=-1) < 0 if beliefs.size else np.zeros(sums.shape, bool)
+    if np.any(bad) or np.any(negative):
+        row = int(np.flatnonzero(np.ravel(bad | negative))[0])
+        which = "the belief" if ndim == 1 else f"belief {row} of the batch"
+        values = beliefs if ndim == 1 else beliefs[row]
+        total = float(np.ravel(sums)[row])
+        problem = ("has non-finite entries" if not np.isfinite(total) else
+                   "has a negative entry" if np.ravel(negative)[row] else f"sums to {total:.9g}")
+        raise VigiaError(f"{which} {problem}: {values[:8]!r}{' ...' if num_states > 8 else ''}; "
+                         f"a belief is a distribution over the {num_states} states (entries "
+                         f">= 0 summing to 1 within {BELIEF_TOLERANCE:g})")
     return beliefs
+
+
+def _integer(value: object, kind: str) -> int:
+    """An index passed in: an integer, or a float that is one (2.0); never a float cut to one
+    (1.7 is no action)."""
+    return int(_indices(np.asarray(value), kind))
+
+
+def _indices(values: object, kind: str) -> np.ndarray:
+    """Indices passed in as an array: integers, or floats that are whole numbers."""
+    array = np.asarray(values)
+    if array.dtype.kind == "f" and np.all(np.isfinite(array)) and np.all(
+            array == np.round(array)) and np.all(np.abs(array) < 2**62):
+        return array.astype(np.int64)
+    if array.dtype.kind not in "iub":
+        shown = array.ravel()[:4].tolist() if array.size else array
+        raise VigiaError(f"{kind} must be integer indices, got {shown!r}")
+    return array.astype(np.int64)
 
 
 def kronecker_factors(T: np.ndarray, tol: float = 1e-13) -> tuple[np.ndarray, np.ndarray] | None:
@@ -132,7 +169,7 @@ class BeliefUpdater:
     def _action(self, action: int | str) -> int:
         if isinstance(action, str):
             return self.model.action_index(action)
-        a = int(action)
+        a = _integer(action, "action")
         if not 0 <= a < self.model.num_actions:
             raise VigiaError(f"action index {a} is outside 0..{self.model.num_actions - 1}")
         return a
@@ -140,7 +177,7 @@ class BeliefUpdater:
     def _observation(self, observation: int | str) -> int:
         if isinstance(observation, str):
             return self.model.observation_index(observation)
-        z = int(observation)
+        z = _integer(observation, "observation")
         if not 0 <= z < self.num_observations:
             raise VigiaError(
                 f"observation index {z} is outside 0..{self.num_observations - 1}"
@@ -244,8 +281,8 @@ class BeliefUpdater:
         """Posterior beliefs ``(B, S)`` for beliefs ``(B, S)``, actions ``(B,)`` and
         observations ``(B,)`` (indices); row ``i`` equals ``update(beliefs[i], ...)``."""
         beliefs = self._beliefs(beliefs, 2)
-        actions = np.asarray(actions, dtype=np.int64)
-        observations = np.asarray(observations, dtype=np.int64)
+        actions, observations = (_indices(x, kind) for x, kind in
+                                 ((actions, "actions"), (observations, "observations")))
         B = beliefs.shape[0]
         if actions.shape != (B,) or observations.shape != (B,):
             raise VigiaError(f"{B} beliefs need {B} actions and {B} observations, got "
