@@ -105,7 +105,7 @@ def _bag(path: Path) -> object:
     return read_bag(path)
 
 
-def _run_seeds(folder: Path) -> tuple[bytes, bytes]:
+def run_seeds(folder: Path) -> tuple[bytes, bytes]:
     """A trace and an MCAP bag of a short supervised run (the robot model, a scripted robot)."""
     from vigia.model.robot import robot_model
     from vigia.ros import BagRecorder
@@ -147,7 +147,7 @@ def targets(folder: Path) -> list[Target]:
               b'<Vector action="0" obsValue="0">1.5 -2 3e1 </Vector>\n'
               b'<SparseVector action="1" obsValue="0"><Entry>0 1.25</Entry><Entry>2 -4'
               b'</Entry></SparseVector>\n</AlphaVector>\n</Policy>\n')
-    trace, bag = _run_seeds(folder)
+    trace, bag = run_seeds(folder)
     scripts = [_bundled("scripts", n) for n in ("blocked-corridor.toml",
                                                 "invisible-obstacle.toml")]
     scenarios = [_bundled("scenarios", n) for n in ("blocked-corridor.toml", "kidnapped.toml",

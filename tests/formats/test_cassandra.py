@@ -207,7 +207,7 @@ def test_memory_budget_refuses_before_allocating():
     for part in ("big.pomdp", "200000 states, 4 actions and 3 observations",
                  "1,280,027,200,000 bytes of T, O and R", "dense", "budget"):
         assert part in message, message
-    with pytest.raises(MemoryBudgetError, match=r"x.pomdp: naming 10000000000000 states would "
+    with pytest.raises(MemoryBudgetError, match=r"x.pomdp: 10000000000000 states would "
                                                 r"take about .* GiB"):
         parse_pomdp("discount: 0.9\nstates: 10000000000000\n", "x.pomdp")  # before naming them
     with pytest.raises(MemoryBudgetError, match=r"expanding the T entries to 4,000,000 numbers"):

@@ -212,23 +212,24 @@ def foreign(source: str, what: str, hint: str = "",
 # ----------------------------------------------------------------------------- data
 
 
-def _checked(value: Any, place: str) -> None:
-    """Walk parsed data: nesting at most MAX_DEPTH, floats finite, integers within MAX_INT; a
-    :class:`ConfigError` at ``place`` naming the key otherwise."""
+def _problem(value: Any) -> tuple[str, str] | None:
+    """Walk parsed data: ``(found, expected)`` for the first item nested past MAX_DEPTH, a float
+    that is not finite or an integer past MAX_INT, naming its key; ``None`` when all is well."""
     stack = [(value, "", 0)]
     while stack:
         item, at, level = stack.pop()
         if level > MAX_DEPTH:
-            raise ConfigError(f"{place}: nesting deeper than {MAX_DEPTH} levels at {at}")
+            return f"nesting deeper than {MAX_DEPTH} levels at {at}", "flatter data"
         if isinstance(item, dict):
             stack.extend((v, f"{at}.{k}" if at else str(k), level + 1) for k, v in item.items())
         elif isinstance(item, list):
             stack.extend((v, f"{at}[{i}]", level + 1) for i, v in enumerate(item))
         elif isinstance(item, float) and not math.isfinite(item):
-            raise ConfigError(f"{place}: {at or 'the value'} = {item!r}: expected a finite number")
+            return f"{at or 'the value'} = {item!r}", "a finite number"
         elif isinstance(item, int) and not isinstance(item, bool) and abs(item) > MAX_INT:
-            raise ConfigError(f"{place}: {at or 'the value'} = {_short_int(item)}: expected an "
-                              f"integer of magnitude at most {MAX_INT} (2^63 - 1)")
+            return (f"{at or 'the value'} = {_short_int(item)}",
+                    f"an integer of magnitude at most {MAX_INT} (2^63 - 1)")
+    return None
 
 
 def _short_int(value: int) -> str:
@@ -248,7 +249,9 @@ def parse_toml(text: str, source: str) -> dict[str, Any]:
             line, col = (found[1], found[2]) if found else (text.count("\n") + 1, 1)
             raise ConfigError(f"{source}:{line}:{col}: not valid TOML: "
                               f"{_TOML_AT.sub('', message)}") from None
-    _checked(table, source)
+    problem = _problem(table)
+    if problem is not None:
+        raise ConfigError(f"{source}: {problem[0]}: expected {problem[1]}")
     return table
 
 
@@ -270,10 +273,9 @@ def parse_json(text: str, source: str) -> Any:
                          f"at most {MAX_DEPTH} levels of arrays and objects") from None
     except ValueError as error:  # an integer of more digits than int() takes
         raise ParseError(file, line, 1, str(error).split(":")[0], "a JSON value") from None
-    try:
-        _checked(value, "")
-    except ConfigError as error:
-        raise ParseError(file, line, 1, str(error).removeprefix(": "), "a JSON value") from None
+    problem = _problem(value)
+    if problem is not None:
+        raise ParseError(file, line, 1, *problem)
     return value
 
 

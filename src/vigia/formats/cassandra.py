@@ -97,6 +97,7 @@ _STATE_ACTION = (64, 1.0e-6)
 _ACTION = (1024, 1.5e-3)
 #: An observation: its name's share, and a column of O.
 _OBSERVATION = (380, 12e-6)
+_PER = {"state": _STATE, "action": _ACTION, "observation": _OBSERVATION}
 #: An expanded T or O entry while the reader sorts them (indices, value, order, the sort).
 _ENTRY = (180, 0.5e-6)
 # Where the fast line's groups are: (group index, kind) for each name, the value right after.
@@ -224,7 +225,9 @@ class _Preamble:
             count = int(first.text)
             if count < 1:
                 raise cur.error(first, f"a positive number of {kind}s")
-            budget.check(cur.source, f"naming {count} {kind}s", [Cost(f"{kind}s", count, *_NAME)])
+            # before naming them: the names and what each will cost in the model
+            budget.check(cur.source, f"{count} {kind}s", [
+                Cost(f"{kind} names", count, *_NAME), Cost(f"{kind}s", count, *_PER[kind])])
             names = tuple(str(i) for i in range(count))
         else:
             cur.i -= 1

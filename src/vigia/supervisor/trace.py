@@ -161,6 +161,8 @@ def _checked_record(record: object, source: str, line: int) -> dict[str, object]
         value = record.get(key)
         if not isinstance(value, types) or isinstance(value, bool):
             found = f"{key}: {value!r}" if key in record else f"no {key!r}"
-            raise ParseError(source, line, 1, found, f"a {record['kind']} record with {key!r} "
-                             f"a {' or '.join(t.__name__ for t in types)}")
+            kind = str(record["kind"])
+            raise ParseError(source, line, 1, found, f"{'an' if kind[0] in 'aeiou' else 'a'} "
+                             f"{kind} record with {key!r} a "
+                             f"{' or '.join(t.__name__ for t in types)}")
     return record
