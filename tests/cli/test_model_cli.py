@@ -46,3 +46,14 @@ def test_errors_are_messages_with_status_2(tmp_path, capsys):
     assert f"{bad}:3:17: found 'b'" in capsys.readouterr().err
     assert main(["model", "export", "-o", str(tmp_path / "no" / "dir.POMDP")]) == 2
     assert "cannot write" in capsys.readouterr().err
+
+
+def test_generate_writes_a_factored_file_and_show_refuses_what_does_not_compile(tmp_path, capsys):
+    from vigia.formats.factored import read_factored
+
+    out = tmp_path / "g14.pomdp"
+    assert main(["model", "generate", "14", "-o", str(out)]) == 0
+    assert len(read_factored(out).components) == 14
+    assert main(["model", "show", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "GiB as dense T and O, over the budget" in err and "Traceback" not in err

@@ -551,7 +551,15 @@ class FactoredFilter:
                         if (p := c.label(int(v)))) or "none"
 
     def _action(self, action: int | str) -> int:
-        return self.model.actions.index(action) if isinstance(action, str) else int(action)
+        if isinstance(action, str):
+            if action not in self.model.actions:
+                raise UnknownNameError("action", action, self.model.actions)
+            return self.model.actions.index(action)
+        return int(action)
+
+    def observable(self) -> frozenset[str]:
+        """The observation components some action observes (the monitors' may report)."""
+        return frozenset(c for names in self.model.observable.values() for c in names)
 
     # -- the update ------------------------------------------------------------------------
 
@@ -624,6 +632,15 @@ class FactoredFilter:
             marginal = cliques[home].sum(axis=drop)
             out.append(marginal / marginal.sum())
         return FactoredBelief(self.clusters, tuple(out))
+
+    def update_or_predict(self, belief: FactoredBelief, action: int | str,
+                          observation: Sequence[int]) -> tuple[FactoredBelief, str | None]:
+        """The posterior and ``None``; or, for an observation of probability 0, the prediction
+        and why (the supervisor's step reports it; nothing is raised)."""
+        try:
+            return self.update(belief, action, observation), None
+        except ImpossibleObservationError as error:
+            return self.predict(belief, action), str(error).split(": ", 1)[1].split(";")[0]
 
     def _likelihoods(self, a: int, values: Sequence[int]
                      ) -> list[tuple[tuple[int, ...], np.ndarray]]:

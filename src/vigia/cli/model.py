@@ -18,11 +18,19 @@ STATED_TARGET = 0.03
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="model_command", metavar="{show,export}", required=True)
+    sub = parser.add_subparsers(dest="model_command", metavar="{show,export,generate}",
+                                required=True)
     show = sub.add_parser("show", help="the components, actions, observability, the numbers the "
                           "file states against the flat count, and the COMDP policy")
     export = sub.add_parser("export", help="write the compiled model as a plain .POMDP file "
                             "(joint names as in docs/model-language.md)")
+    generate = sub.add_parser("generate", help="write the generated robot model with N "
+                              "components (the paper's 7 and N-7 added exceptions, each with a "
+                              "monitor) in the factored language")
+    generate.add_argument("components", type=int, metavar="N", help="7 or more (the family: "
+                          "7 10 14 18 22 32 64)")
+    generate.add_argument("-o", "--out", type=Path, metavar="FILE",
+                          help="the file to write (default: print it)")
     for p in (show, export):
         p.add_argument("model", nargs="?", default="robot",
                        help="a factored or .POMDP model file, or 'robot' (default)")
@@ -33,6 +41,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.model_command == "export":
         convert(args.model, args.out)
+        return 0
+    if args.model_command == "generate":
+        from vigia.model.generated import generated_text
+
+        text = generated_text(args.components)
+        if args.out is None:
+            print(text, end="")
+        else:
+            args.out.write_text(text, encoding="utf-8")
         return 0
     factored = load_factored(args.model)
     model = load_model(args.model) if factored is None else factored.compile()

@@ -1,0 +1,266 @@
+"""Inference past the flat model: flat, exact factored and projected (Boyen-Koller) beliefs.
+
+    .venv/bin/python benchmarks/bench_factored.py [--steps 60] [--doc docs/factored.md]
+        [--figure docs/figures/factored.png]
+
+For each model of the generated family (vigia.model.generated, n = 7 ... 64 components) one run
+of ``--steps`` supervision steps: the true state moves by the model's local laws (a simulator
+that never builds the joint), actions are MLS's on the projected belief, observations are drawn
+given the true state. The flat updater (while the model compiles), the exact factored filter
+(while the joint has at most 2^20 states) and the projected one follow the same actions and
+observations. Times are CPU seconds per call (median over the run; ``time.process_time``);
+memory is what the inference keeps (the flat T and O, or the belief and the local tables) and
+the peak an update allocates (tracemalloc). The error is the largest difference of a component's
+marginal, projected against exact, over the run (max and mean). A second table times the
+supervisor's step (update, decision, the record's marginals and top states) on the bench at
+n = 32. Both tables are printed and written into ``--doc`` between the ``factored:begin`` /
+``factored:end`` markers; the figure plots the first against n.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from vigia.belief import BeliefUpdater
+from vigia.belief.factored import EXACT_LIMIT, FactoredFilter, LocalLaws, flat_observation
+from vigia.decision import make_decisor
+from vigia.decision.factored import make_factored_decisor
+from vigia.errors import MemoryBudgetError
+from vigia.model.generated import FAMILY, generated_model
+from vigia.solvers import value_iteration
+
+BEGIN, END = "<!-- factored:begin -->", "<!-- factored:end -->"
+
+
+def simulate(laws: LocalLaws, rng: np.random.Generator, state: list[int], a: int
+             ) -> tuple[list[int], tuple[int, ...]]:
+    """The next true state and its observation, one component at a time."""
+    nxt = []
+    for factor in laws.transitions[a]:
+        p = factor.table[tuple(state[k] for k in factor.scope)]
+        nxt.append(int(rng.choice(p.size, p=p)))
+    obs = []
+    for factor in laws.observations[a]:
+        if factor is None:
+            obs.append(0)
+        else:
+            p = factor.table[tuple(nxt[k] for k in factor.scope)]
+            obs.append(int(rng.choice(p.size, p=p)))
+    return nxt, tuple(obs)
+
+
+def _timed(fn, *args):  # type: ignore[no-untyped-def]
+    start = time.process_time()
+    out = fn(*args)
+    return out, time.process_time() - start
+
+
+def _peak(fn, *args) -> int:  # type: ignore[no-untyped-def]
+    tracemalloc.start()
+    fn(*args)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return peak
+
+
+def _nbytes(obj: object) -> int:
+    if isinstance(obj, np.ndarray):
+        return obj.nbytes
+    if hasattr(obj, "data") and hasattr(obj, "indices"):  # CSR
+        return obj.data.nbytes + obj.indices.nbytes + obj.indptr.nbytes  # type: ignore[attr-defined]
+    if hasattr(obj, "tables"):
+        return sum(t.nbytes for t in obj.tables)  # type: ignore[attr-defined]
+    return 0
+
+
+def measure(n: int, steps: int, seed: int) -> dict[str, object]:
+    model = generated_model(n)
+    laws = LocalLaws(model)
+    laws_bytes = sum(f.table.nbytes for per in laws.transitions for f in per) + sum(
+        f.table.nbytes for per in laws.observations for f in per if f is not None)
+    row: dict[str, object] = {"n": n, "states": model.num_states}
+    engines: dict[str, dict[str, object]] = {}
+    try:
+        flat = model.compile()
+        updater = BeliefUpdater(flat)
+        engines["flat"] = {"belief": flat.start.copy(), "update": updater.update,
+                           "decide": make_decisor("MLS", flat, mdp=value_iteration(flat)),
+                           "keeps": sum(_nbytes(m) for m in (*flat.T, *flat.O)), "flat": flat}
+    except MemoryBudgetError as error:
+        row["flat_refused"] = str(error).split(" need ")[1].split(" as dense")[0]
+    filters = {"projected": FactoredFilter(model, method="projected")}
+    if model.num_states <= EXACT_LIMIT:
+        filters["exact"] = FactoredFilter(model, method="exact")
+    for name, f in filters.items():
+        engines[name] = {"belief": f.start(), "update": f.update,
+                         "decide": make_factored_decisor("MLS", f), "keeps": laws_bytes}
+    rng = np.random.default_rng(seed)
+    state = [0] * n
+    action = 0
+    times: dict[str, dict[str, list[float]]] = {k: {"update": [], "decide": []}
+                                                for k in engines}
+    errors: list[float] = []
+    projected = filters["projected"]
+    for _ in range(steps):
+        state, obs = simulate(laws, rng, state, action)
+        for name, e in engines.items():
+            z = flat_observation(model, obs) if name == "flat" else obs
+            e["belief"], dt = _timed(e["update"], e["belief"], action, z)
+            times[name]["update"].append(dt)
+            decision, dt = _timed(e["decide"].decide, e["belief"])  # type: ignore[attr-defined]
+            times[name]["decide"].append(dt)
+            if name == "projected":
+                next_action = decision.action
+        if "exact" in engines:
+            want = filters["exact"].marginals(engines["exact"]["belief"])  # type: ignore[arg-type]
+            got = projected.marginals(engines["projected"]["belief"])  # type: ignore[arg-type]
+            errors.append(max(abs(got[k] - want[k]) for k in want))
+        done, action = action, next_action
+    for name, e in engines.items():
+        z = flat_observation(model, obs) if name == "flat" else obs
+        peak = _peak(e["update"], e["belief"], done, z)
+        row[name] = {"update": statistics.median(times[name]["update"]),
+                     "decide": statistics.median(times[name]["decide"]),
+                     "memory": int(e["keeps"]) + _nbytes(e["belief"]), "peak": peak}  # type: ignore[arg-type]
+    if errors:
+        row["error"] = (max(errors), float(np.mean(errors)))
+    row["clusters"] = len(projected.clusters)
+    return row
+
+
+def supervisor_steps(n: int, scenario: str, seed: int) -> dict[str, object]:
+    """The bench run of ``scenario`` supervised with the generated model ``n``: the CPU and
+    wall time of each step (the belief update, the decision, the record)."""
+    from vigia.bench.runner import run_scenario
+    from vigia.bench.scenario import load_scenario
+
+    model = generated_model(n)
+    run = run_scenario(load_scenario(scenario), model, seed=seed)
+    cpu = [s.cost.cpu for s in run.result.steps if s.cost is not None]
+    wall = [s.cost.wall for s in run.result.steps if s.cost is not None]
+    return {"n": n, "scenario": scenario, "steps": len(run.result.steps),
+            "ending": run.ending, "cpu": cpu, "wall": wall,
+            "belief": run.result.belief_method}
+
+
+def _ms(seconds: float) -> str:
+    return f"{seconds * 1e3:.3g}"
+
+
+def _mib(count: int) -> str:
+    return f"{count / 2**20:.3g}"
+
+
+def table(rows: list[dict[str, object]]) -> str:
+    out = ["| n | joint states | flat update (ms) | exact update (ms) | projected update (ms) | "
+           "flat decide (ms) | exact decide (ms) | projected decide (ms) | flat memory (MiB) | "
+           "exact memory (MiB) | projected memory (MiB) | projected/exact error max (mean) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = [str(r["n"]), f"{r['states']:.3g}"]
+        for what in ("update", "decide"):
+            for name in ("flat", "exact", "projected"):
+                e = r.get(name)
+                if e is None:
+                    cells.append("refused" if name == "flat" else "-")
+                else:
+                    cells.append(_ms(e[what]))  # type: ignore[index]
+        for name in ("flat", "exact", "projected"):
+            e = r.get(name)
+            if e is None:
+                cells.append(f"refused ({r['flat_refused']})" if name == "flat" else "-")
+            else:
+                cells.append(f"{_mib(e['memory'])} (peak {_mib(e['peak'])})")  # type: ignore[index]
+        err = r.get("error")
+        cells.append(f"{err[0]:.2g} ({err[1]:.2g})" if err else "-")  # type: ignore[index]
+        out.append("| " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def figure(rows: list[dict[str, object]], path: Path) -> None:
+    from vigia.extras import require
+
+    require("plot")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
+    for name, style in (("flat", "s-"), ("exact", "o-"), ("projected", "^-")):
+        have = [r for r in rows if r.get(name)]
+        ns = [r["n"] for r in have]
+        for ax, what, scale in ((axes[0], "update", 1e3), (axes[1], "decide", 1e3),
+                                (axes[2], "memory", 2.0**-20)):
+            ax.plot(ns, [r[name][what] * scale for r in have], style, label=name)  # type: ignore[index]
+    with_error = [r for r in rows if r.get("error")]
+    axes[3].plot([r["n"] for r in with_error], [r["error"][0] for r in with_error], "^-",
+                 label="max")  # type: ignore[index]
+    axes[3].plot([r["n"] for r in with_error], [r["error"][1] for r in with_error], "v--",
+                 label="mean")  # type: ignore[index]
+    titles = ("belief update (CPU ms)", "MLS decision (CPU ms)", "memory kept (MiB)",
+              "projected vs exact: marginal error")
+    for ax, title in zip(axes, titles, strict=True):
+        ax.set_yscale("log")
+        ax.set_xlabel("components n")
+        ax.set_title(title)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    fig.suptitle("vigia: flat, exact factored and projected (Boyen-Koller) inference on the "
+                 "generated robot family")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=60)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--sizes", type=int, nargs="*", default=list(FAMILY))
+    parser.add_argument("--doc", type=Path, default=Path("docs/factored.md"))
+    parser.add_argument("--figure", type=Path, default=Path("docs/figures/factored.png"))
+    args = parser.parse_args()
+    rows = []
+    for n in args.sizes:
+        print(f"n = {n} ...", file=sys.stderr)
+        rows.append(measure(n, args.steps, args.seed))
+    text = table(rows)
+    sup = supervisor_steps(32, "nominal", args.seed)
+    cpu, wall = np.array(sup["cpu"]), np.array(sup["wall"])
+    text += (
+        "\n\n| supervisor step, n = 32, bench `nominal` | median | 95th percentile | max |\n"
+        "|---|---|---|---|\n"
+        f"| CPU (ms) | {_ms(np.median(cpu))} | {_ms(np.percentile(cpu, 95))} | {_ms(cpu.max())} |\n"
+        f"| wall (ms) | {_ms(np.median(wall))} | {_ms(np.percentile(wall, 95))} | "
+        f"{_ms(wall.max())} |")
+    load = os.getloadavg()
+    footer = (f"\n\n{args.steps} steps per model, seed {args.seed}; the supervisor's run: "
+              f"{sup['steps']} steps, ending {sup['ending']}, belief {sup['belief']}. Times are "
+              f"CPU medians on a shared machine (load average {load[0]:.1f} over "
+              f"{os.cpu_count()} cores), memory as kept (the flat T and O, or the belief and "
+              "the local tables) with the peak of one update.")
+    print(text + footer)
+    figure(rows, args.figure)
+    print(f"figure written to {args.figure}", file=sys.stderr)
+    if args.doc.is_file():
+        doc = args.doc.read_text(encoding="utf-8")
+        if BEGIN in doc and END in doc:
+            head, rest = doc.split(BEGIN, 1)
+            args.doc.write_text(f"{head}{BEGIN}\n{text}{footer}\n{END}{rest.split(END, 1)[1]}",
+                                encoding="utf-8")
+            print(f"table written into {args.doc}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
