@@ -7,7 +7,7 @@ For each model of the generated family (vigia.model.generated, n = 7 ... 64 comp
 of ``--steps`` supervision steps: the true state moves by the model's local laws (a simulator
 that never builds the joint), actions are MLS's on the projected belief, observations are drawn
 given the true state. The flat updater (while the model compiles), the exact factored filter
-(while the joint has at most 2^20 states) and the projected one follow the same actions and
+(while the joint has at most 2^20 states, past the automatic limit of 2^16) and the projected one follow the same actions and
 observations. Times are CPU seconds per call (median over the run; ``time.process_time``);
 memory is what the inference keeps (the flat T and O, or the belief and the local tables) and
 the peak an update allocates (tracemalloc). The error is the largest difference of a component's
@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from vigia.belief import BeliefUpdater
-from vigia.belief.factored import EXACT_LIMIT, FactoredFilter, LocalLaws, flat_observation
+from vigia.belief.factored import FactoredFilter, LocalLaws, flat_observation
 from vigia.decision import make_decisor
 from vigia.decision.factored import make_factored_decisor
 from vigia.errors import MemoryBudgetError
@@ -38,6 +38,8 @@ from vigia.model.generated import FAMILY, generated_model
 from vigia.solvers import value_iteration
 
 BEGIN, END = "<!-- factored:begin -->", "<!-- factored:end -->"
+#: The benchmark keeps the exact joint this far (the automatic choice stops at EXACT_LIMIT).
+EXACT_BENCH = 1 << 20
 
 
 def simulate(laws: LocalLaws, rng: np.random.Generator, state: list[int], a: int
@@ -97,7 +99,7 @@ def measure(n: int, steps: int, seed: int) -> dict[str, object]:
     except MemoryBudgetError as error:
         row["flat_refused"] = str(error).split(" need ")[1].split(" as dense")[0]
     filters = {"projected": FactoredFilter(model, method="projected")}
-    if model.num_states <= EXACT_LIMIT:
+    if model.num_states <= EXACT_BENCH:
         filters["exact"] = FactoredFilter(model, method="exact")
     for name, f in filters.items():
         engines[name] = {"belief": f.start(), "update": f.update,

@@ -43,9 +43,11 @@ from vigia.model.factored import (
     NoisyOr,
 )
 
-#: The most joint states the automatic choice keeps exactly (2^20: an update of about 0.2 s here,
-#: measured by ``benchmarks/bench_factored.py``); above it the belief is projected.
-EXACT_LIMIT = 1 << 20
+#: The most joint states the automatic choice keeps exactly; above it the belief is projected.
+#: Measured here (2 shared cores): an exact update costs about 0.45 us of CPU per joint state
+#: (0.26 s at 589,824 states, 11.5 s and a 648 MiB peak at 14 million), so memory would allow
+#: some 2^27 states but a supervision step would not: 2^16 is about 30 ms.
+EXACT_LIMIT = 1 << 16
 #: The largest clique (entries) a projected update's junction tree may build; above it the
 #: likelihoods are conditioned on one by one.
 CLIQUE_LIMIT = 1 << 16
@@ -430,7 +432,13 @@ class FactoredBelief:
         beam: list[tuple[float, dict[int, int]]] = [(1.0, {})]
         for cluster, table in zip(self.clusters, self.tables, strict=True):
             flat = table.ravel(order="F")  # the first component varies fastest, as in flat
-            top = np.argsort(-flat, kind="stable")[:count]
+            if count == 1:
+                top = np.array([np.argmax(flat)])  # ties: the lowest flat index
+            elif count < flat.size:
+                top = np.argpartition(-flat, count - 1)[:count]
+                top = top[np.lexsort((top, -flat[top]))]
+            else:
+                top = np.argsort(-flat, kind="stable")
             entries = [(float(flat[i]), np.unravel_index(i, table.shape, order="F"))
                        for i in top]
             beam = heapq.nlargest(count, (
@@ -735,7 +743,9 @@ class FactoredFilter:
 
 def default_clusters(laws: LocalLaws) -> tuple[tuple[int, ...], ...]:
     """Components tied by a transition rule (a child and its parents, under any action) share a
-    cluster while it stays within :data:`CLUSTER_LIMIT` states; the rest stand alone."""
+    cluster while it stays within :data:`CLUSTER_LIMIT` states (so the prediction stays a
+    product), then components an observation's law ties (its parents), within the same limit:
+    what one symptom couples is what a projection would lose."""
     n = len(laws.sizes)
     group = list(range(n))
 
@@ -747,12 +757,14 @@ def default_clusters(laws: LocalLaws) -> tuple[tuple[int, ...], ...]:
     def states(r: int) -> int:
         return math.prod(laws.sizes[k] for k in range(n) if root(k) == r)
 
-    for per_action in laws.transitions:
-        for k, factor in enumerate(per_action):
-            for p in factor.scope:
-                a, b = root(k), root(p)
-                if a != b and states(a) * states(b) <= CLUSTER_LIMIT:
-                    group[max(a, b)] = min(a, b)
+    ties = [(k, p) for per_action in laws.transitions
+            for k, factor in enumerate(per_action) for p in factor.scope]
+    ties += [(f.scope[0], p) for per_action in laws.observations for f in per_action
+             if f is not None and f.scope for p in f.scope]
+    for k, p in ties:
+        a, b = root(k), root(p)
+        if a != b and states(a) * states(b) <= CLUSTER_LIMIT:
+            group[max(a, b)] = min(a, b)
     clusters: dict[int, list[int]] = {}
     for k in range(n):
         clusters.setdefault(root(k), []).append(k)
