@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from vigia.bench.scenario import Scenario
+from vigia.bench.truth import GroundTruth
 from vigia.bench.world import BenchWorld
 from vigia.errors import VigiaError
 from vigia.supervisor import ActionOutcome, AdapterError, SimulatedClock, Telemetry
@@ -21,6 +22,7 @@ class BenchAdapter:
     def __init__(self, scenario: Scenario, clock: SimulatedClock) -> None:
         self.scenario, self.clock = scenario, clock
         self._world: BenchWorld | None = None
+        self._truth: GroundTruth | None = None
         self._t0 = clock.now()
 
     @property
@@ -57,3 +59,9 @@ class BenchAdapter:
     def stop(self) -> None:
         if self._world is not None:
             self._world.stop()
+
+    def truth(self) -> frozenset[str]:
+        """The components truly active now (:mod:`vigia.bench.truth`), for labeled traces."""
+        if self._truth is None or self._truth.world is not self.world:
+            self._truth = GroundTruth(self.world)
+        return self._truth.components()

@@ -23,7 +23,7 @@ them apart by content, and ``load_model`` sends plain files to the Cassandra rea
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from itertools import groupby, pairwise
 from pathlib import Path
 
@@ -82,13 +82,25 @@ def parse_factored(text: str, source: str = "<string>") -> FactoredModel:
     return _Parser(Cursor(tokenize(text), source, text)).parse()
 
 
-def dump_factored(model: FactoredModel) -> str:
+def dump_factored(model: FactoredModel, *, header: Sequence[str] = (),
+                  notes: Mapping[tuple[str, int], str] | None = None) -> str:
     """``model`` as factored text that :func:`parse_factored` reads back to the same model.
 
     Rules keep their order (the last matching one wins); numbers are written in full precision.
-    Comments are not kept: a model built in Python gets a file to edit and comment.
+    Comments are not kept: a model built in Python gets a file to edit and comment. ``header``
+    lines open the file as comments; ``notes[("transition" | "observation", i)]`` is written as
+    a comment after rule ``i`` (learning puts each fitted number's expected count there).
     """
-    out = [f"# {model.source}, written by vigia", f"discount: {model.discount!r}",
+    notes = notes or {}
+
+    def noted(line: str, kind: str, i: int) -> str:
+        note = notes.get((kind, i))
+        return line if not note else line + "\n" + "\n".join(
+            f"    # {part}" for part in note.splitlines())
+
+    out = [f"# {model.source}, written by vigia", *(f"# {line}" if line else "#"
+                                                     for line in header),
+           f"discount: {model.discount!r}",
            "values: reward", f"actions: {' '.join(model.actions)}"]
     for kind, components in (("", model.components),
                              ("observation-", model.observation_components)):
@@ -103,16 +115,18 @@ def dump_factored(model: FactoredModel) -> str:
     else:
         out.append("start: " + " ".join(f"{name} {_numbers(p)}" for name, p in
                                         model.start.items()))
-    for t in model.transitions:
+    for i, t in enumerate(model.transitions):
         head = _head(t.actions, "given", t.given)
-        out.append(f"transition: {t.component} : {head} : {_law(t.table)}")
-    for o in model.observations:
+        out.append(noted(f"transition: {t.component} : {head} : {_law(t.table)}",
+                         "transition", i))
+    for i, o in enumerate(model.observations):
         if isinstance(o.law, NoisyOr):
             law = f"noisy-or leak {o.law.leak!r}" + "".join(
                 f" {cause} {p!r}" for cause, p in o.law.causes)
         else:
             law = _numbers(o.law)
-        out.append(f"observation: {o.component} : {_head(o.actions, 'given', o.given)} : {law}")
+        out.append(noted(f"observation: {o.component} : "
+                         f"{_head(o.actions, 'given', o.given)} : {law}", "observation", i))
     for r in model.rewards:
         head = _head(r.actions, "from", r.start) + (
             f" to {' '.join(map(str, r.end))}" if r.end else "")

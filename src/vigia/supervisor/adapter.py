@@ -7,6 +7,9 @@ order: :meth:`~Adapter.reset` once; then each tick :meth:`~Adapter.finished`,
 action times out and once at the end of the run. An adapter signals a failure it cannot recover
 from by raising (preferably :class:`AdapterError`); the supervisor then stops with a typed reason,
 without calling :meth:`~Adapter.stop`.
+
+An adapter that knows the truth (a simulator) may also offer :meth:`ReportsTruth.truth`; the
+supervisor then records it in each step's ``truth``, the labels that ``vigia learn`` uses.
 """
 
 from __future__ import annotations
@@ -59,4 +62,13 @@ class Adapter(Protocol):
     def stop(self) -> None:
         """Called when a recovery action runs past its time limit (abandon it and hold still),
         and once at the end of the run (not after one of the adapter's hooks raised)."""
+        ...
+
+
+class ReportsTruth(Protocol):
+    """An optional capability of an adapter that knows which components are truly active."""
+
+    def truth(self) -> frozenset[str]:
+        """Called at the end of every POMDP step: the model's state components truly active
+        now (the names of Table 1, e.g. ``{"NNP"}``; empty when nominal)."""
         ...

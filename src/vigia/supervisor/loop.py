@@ -276,7 +276,8 @@ class Supervisor:
             observation=observation, top_states=self._top(belief),
             marginals=component_marginals(model, belief),
             next_action=model.actions[decision.action], reason=decision.reason,
-            events=tuple(events), samples=tuple(step.samples))
+            events=tuple(events), samples=tuple(step.samples),
+            truth=self._adapter("truth") if hasattr(self.adapter, "truth") else None)
         return belief, decision, record
 
     # -- helpers ---------------------------------------------------------------------------

@@ -50,9 +50,12 @@ class StepRecord:
     #: What went wrong and how it was handled: a monitor disabled, an impossible observation.
     events: tuple[str, ...] = ()
     samples: tuple[Telemetry, ...] = field(default=(), repr=False)
+    #: The components truly active after the step, where the adapter knows them (the bench
+    #: does; :meth:`~vigia.supervisor.adapter.ReportsTruth.truth`); ``None`` on a real robot.
+    truth: frozenset[str] | None = None
 
     def as_json(self) -> dict[str, object]:
-        return {
+        out: dict[str, object] = {
             "kind": "step",
             "index": self.index,
             "t_start": self.t_start,  # exact, as the replay of a recording needs them
@@ -73,6 +76,9 @@ class StepRecord:
                 "last": self.samples[-1].summary() if self.samples else None,
             },
         }
+        if self.truth is not None:
+            out["truth"] = sorted(self.truth)
+        return out
 
 
 class Sink(Protocol):

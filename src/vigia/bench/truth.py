@@ -1,0 +1,125 @@
+"""The bench's ground truth: which of the model's components are truly active, at any time.
+
+The bench knows what the robot cannot, and says it in the paper's terms (Table 1) so that
+learning can use labeled runs. Each component is a stated geometric or mechanical fact:
+
+- ``NNP`` the plan crosses an obstacle that is not on the map (or there is no plan);
+- ``HP`` the motor runs below full speed (a hardware fault until Send Help);
+- ``RT`` the robot, driving FP on a motor that works and a plan no obstacle crosses, has stayed
+  within :data:`STUCK_RADIUS` m for :data:`STUCK_TIME` s (a trap of the reactive layer);
+- ``PP`` an obstacle the lidar cannot see is within :data:`UNSEEN_RANGE` m of the robot;
+- ``WD`` the controller follows another route than the plan it publishes (a stale route);
+- ``LST`` the pose estimate is off by more than :data:`LOST_DISTANCE` m or
+  :data:`LOST_HEADING` rad;
+- ``NNA`` the plan is blocked (NNP) and no path leads from the robot's true position to the goal
+  around every obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vigia.bench.planner import GridPlanner
+from vigia.bench.world import BenchWorld
+
+STUCK_RADIUS, STUCK_TIME = 0.2, 5.0
+UNSEEN_RANGE = 1.0
+LOST_DISTANCE, LOST_HEADING = 1.0, 0.35
+#: Path points this close to an obstacle's box (beyond the robot's radius) block it.
+BLOCK_MARGIN = 0.05
+
+
+class GroundTruth:
+    """The components truly active in a world; build one per run (it caches the planner that
+    knows every obstacle)."""
+
+    def __init__(self, world: BenchWorld) -> None:
+        self.world = world
+        self._boxes = np.array([o.box for o in world.scenario.obstacles]).reshape(-1, 4)
+        self._unseen = np.array([o.box for o in world.scenario.obstacles
+                                 if not o.visible]).reshape(-1, 4)
+        self._omniscient: GridPlanner | None = None
+        self._reachable: dict[tuple[int, tuple[int, int]], bool] = {}
+
+    def components(self) -> frozenset[str]:
+        world, nav = self.world, self.world.nav
+        if nav.done:
+            return frozenset()
+        pose = world.sim.pose
+        active = set()
+        radius = world.robot_spec.radius + BLOCK_MARGIN
+        blocked = nav.path is None or _crosses(nav.path, self._boxes, radius)
+        if blocked:
+            active.add("NNP")
+            if not self._goal_reachable(pose):
+                active.add("NNA")
+        if world.motor < 1.0:
+            active.add("HP")
+        if len(self._unseen) and _distance_to_boxes(pose[:2], self._unseen).min() <= \
+                UNSEEN_RANGE + world.robot_spec.radius:
+            active.add("PP")
+        if nav.route is not None and nav.path is not None and nav.route is not nav.path:
+            active.add("WD")
+        distance, heading = world.localization_error()
+        if distance > LOST_DISTANCE or heading > LOST_HEADING:
+            active.add("LST")
+        if not blocked and "HP" not in active and self._stuck():
+            active.add("RT")
+        return frozenset(active)
+
+    def _stuck(self) -> bool:
+        world = self.world
+        behavior = world.behavior
+        log = world.log
+        if behavior is None or behavior.action != "FP" or not log.t:
+            return False
+        since = world.time - STUCK_TIME
+        if log.t[0] > since:
+            return False
+        i = int(np.searchsorted(log.t, since))
+        recent = np.array(log.truth[i:])[:, :2]
+        return bool(np.hypot(*(recent - recent[-1]).T).max() <= STUCK_RADIUS)
+
+    def _goal_reachable(self, pose: np.ndarray) -> bool:
+        world = self.world
+        goal = world.nav.goal
+        if goal is None:
+            return True
+        if self._omniscient is None:
+            spec = world.robot_spec
+            self._omniscient = GridPlanner(world.scenario.floor, radius=spec.radius + 0.05)
+            for x0, y0, x1, y1 in self._boxes:
+                xs = np.arange(x0, x1 + 0.05, 0.05)
+                ys = np.arange(y0, y1 + 0.05, 0.05)
+                grid = np.array(np.meshgrid(xs, ys)).reshape(2, -1).T
+                self._omniscient.mark_points(grid, spec.radius)
+        cell = self._omniscient.cell_of(float(pose[0]), float(pose[1]))
+        key = (world.nav.index, cell)
+        if key not in self._reachable:
+            self._reachable[key] = self._omniscient.plan(
+                (float(pose[0]), float(pose[1])), goal) is not None
+        return self._reachable[key]
+
+
+def _distance_to_boxes(point: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    dx = np.maximum(np.maximum(boxes[:, 0] - point[0], point[0] - boxes[:, 2]), 0.0)
+    dy = np.maximum(np.maximum(boxes[:, 1] - point[1], point[1] - boxes[:, 3]), 0.0)
+    return np.hypot(dx, dy)
+
+
+def _crosses(path: np.ndarray, boxes: np.ndarray, margin: float) -> bool:
+    """Whether any of the path's points (densified to 5 cm) lies within ``margin`` of a box."""
+    if not len(boxes) or len(path) == 0:
+        return False
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    pieces = [path[:1]]
+    for a, b, length in zip(path[:-1], path[1:], steps, strict=True):
+        n = max(1, math.ceil(length / 0.05))
+        pieces.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    points = np.concatenate(pieces)
+    x, y = points[:, 0:1], points[:, 1:2]
+    inside = ((x >= boxes[:, 0] - margin) & (x <= boxes[:, 2] + margin)
+              & (y >= boxes[:, 1] - margin) & (y <= boxes[:, 3] + margin))
+    return bool(inside.any())
