@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
-	$(VENV)/bin/pip install -q -e '.[test]'
+	$(VENV)/bin/pip install -q -e '.[all,test]'
 	touch $(STAMP)
 
 .PHONY: demo test bench
@@ -18,5 +18,4 @@ test: $(STAMP)
 	$(VENV)/bin/pytest -q -n 2
 
 bench: $(STAMP)
-	$(VENV)/bin/pip install -q -e '.[test,bench]'
 	for b in benchmarks/bench_*.py; do $(VENV)/bin/python $$b || exit 1; done

@@ -21,9 +21,10 @@ from collections.abc import Callable
 import numpy as np
 
 from vigia.belief import BeliefUpdater
-from vigia.decision import STRATEGIES, make_decisor
+from vigia.decision import STRATEGIES, make_decisor, solved_decisor
 from vigia.formats import load_model
 from vigia.model import POMDP
+from vigia.sim import Omniscient
 from vigia.solvers.mdp import value_iteration
 
 BATCH = 4096
@@ -58,7 +59,7 @@ def occurring_batch(model: POMDP, size: int, steps: int, seed: int
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Beliefs, actions and observations after ``steps`` steps of MLS episodes."""
     rng = np.random.default_rng(seed)
-    updater, decisor = BeliefUpdater(model), make_decisor("MLS", model)
+    updater, decisor = BeliefUpdater(model), solved_decisor("MLS", model)
     S = model.num_states
     states = np.where(np.arange(size) < size // 2, model.states.index("nominal"),
                       rng.integers(S, size=size))
@@ -146,15 +147,19 @@ def main() -> None:
     print()
     mdp = value_iteration(model)
     many = np.concatenate([beliefs, beliefs, beliefs])[:10_000]
-    truth = np.argmax(many, axis=1)
     print(f"{'decide_batch, 10,000 beliefs':34s} {'per call':>12s} {'rate':>14s} "
           f"{'vs decide':>9s}")
+    truth = np.argmax(many, axis=1)
+    omni = Omniscient(model, mdp)  # the simulator's oracle: true states in, no decide()
+    t = statistics.median(per_call(lambda: omni.act_batch(truth), 3, 3))
+    one = statistics.median(per_call(lambda: omni.act_batch(truth[5:6]), 200, 3))
+    print(f"{'OMNI':34s} {t * 1e3:9.2f} ms {10_000 / t:10,.0f} /s {one * 10_000 / t:8.1f}x")
     for name in STRATEGIES:
         if name == "POLICY":
             continue
         decisor = make_decisor(name, model, mdp=mdp, threshold=0.3 if "-" in name else None)
-        t = statistics.median(per_call(lambda d=decisor: d.decide_batch(many, truth), 3, 3))
-        one = statistics.median(per_call(lambda d=decisor: d.decide(many[5], 0), 200, 3))
+        t = statistics.median(per_call(lambda d=decisor: d.decide_batch(many), 3, 3))
+        one = statistics.median(per_call(lambda d=decisor: d.decide(many[5]), 200, 3))
         print(f"{name:34s} {t * 1e3:9.2f} ms {10_000 / t:10,.0f} /s {one * 10_000 / t:8.1f}x")
 
 

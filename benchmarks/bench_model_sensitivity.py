@@ -18,7 +18,7 @@ import time
 
 from tqdm import tqdm
 
-from vigia.decision import make_decisor
+from vigia.decision import solved_decisor
 from vigia.errors import VigiaError
 from vigia.explain import load_script, replay
 from vigia.formats.factored import parse_factored
@@ -32,7 +32,7 @@ SCRIPTS = {"blocked-corridor": ["GO", "NP"], "invisible-obstacle": ["MA", "NP"]}
 def verdicts(text: str) -> list[str]:
     """``kept``, ``order`` or ``broken`` for each script on the model ``text``."""
     model = parse_factored(text, "perturbed").compile()
-    mls = make_decisor("MLS", model)
+    mls = solved_decisor("MLS", model)
     found = []
     for name, recoveries in SCRIPTS.items():
         script = load_script(name)

@@ -19,11 +19,12 @@ SURFACE = {
         "BeliefUpdater", "ImpossibleObservationWarning", "OnImpossible", "as_beliefs",
         "describe_belief", "kronecker_factors",
     ],
-    "vigia.solvers": ["MDPConvergenceWarning", "MDPSolution", "value_iteration"],
+    "vigia.solvers": ["SOLVERS", "MDPConvergenceWarning", "MDPSolution", "PointBasedResult",
+                      "solve", "value_iteration"],
     "vigia.decision": [
-        "STRATEGIES", "TIE_TOLERANCE", "BeliefWeightedScore", "Decision", "Decisor", "DualMode",
-        "MostLikelyState", "Omniscient", "action_voting", "first_best", "make_decisor",
-        "policy_votes", "qmdp",
+        "STRATEGIES", "TIE_TOLERANCE", "AlphaVectorPolicy", "BeliefWeightedScore", "Decision",
+        "Decisor", "DualMode", "MostLikelyState", "ObservingDecisor", "action_voting",
+        "first_best", "make_decisor", "policy_votes", "qmdp", "solved_decisor",
     ],
     "vigia.bench": [
         "BenchAdapter", "BenchRun", "BenchWorld", "Nav2Run", "Scenario", "load_scenario",

@@ -28,7 +28,7 @@ order), or ``none``.
 
 from __future__ import annotations
 
-import tomllib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib.resources import files
 from pathlib import Path
@@ -36,11 +36,20 @@ from pathlib import Path
 import numpy as np
 
 from vigia.belief import BeliefUpdater
+from vigia.core.config import parse_toml
+from vigia.core.decision import Decision
 from vigia.decision import Decisor
-from vigia.errors import ConfigError, UnknownNameError, VigiaError
+from vigia.errors import ConfigError, UnknownNameError
 from vigia.model import POMDP
 from vigia.model.factored import NONE
-from vigia.model.joint import component_marginals, observation_index
+from vigia.model.joint import (
+    component_marginals,
+    observation_components,
+    observation_index,
+    top_states,
+)
+from vigia.supervisor.step import step
+from vigia.supervisor.trace import StepRecord
 
 #: How many of the most likely states a step shows.
 TOP_STATES = 3
@@ -71,26 +80,43 @@ class Script:
         return next(iter(self.phases))
 
 
-@dataclass(frozen=True)
-class Step:
-    """One supervision step: the action chosen and why, what came back, and the belief after."""
+@dataclass(frozen=True, eq=False)
+class ScriptRun:
+    """A scripted run: the decision before the first step, then one supervisor
+    :class:`~vigia.supervisor.StepRecord` per step (a script has no clock: step ``i`` spans
+    ``[i - 1, i]``), the phase each step ran in and the belief after it. Iterating it gives the
+    records."""
 
-    index: int
-    phase: str
-    action: str
-    reason: str
-    observation: str
-    top_states: tuple[tuple[str, float], ...]
-    marginals: dict[str, float]
-    belief: np.ndarray = field(repr=False)
+    first: Decision
+    steps: tuple[StepRecord, ...]
+    phases: tuple[str, ...]
+    beliefs: tuple[np.ndarray, ...] = field(repr=False)
 
-    def as_dict(self) -> dict[str, object]:
-        return {
-            "step": self.index, "phase": self.phase, "action": self.action, "reason": self.reason,
-            "observation": self.observation,
-            "top_states": [{"state": s, "probability": p} for s, p in self.top_states],
-            "marginals": self.marginals,
-        }
+    def __iter__(self) -> Iterator[StepRecord]:
+        return iter(self.steps)
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+    def __getitem__(self, index: int) -> StepRecord:
+        return self.steps[index]
+
+    @property
+    def actions(self) -> tuple[str, ...]:
+        return tuple(s.action for s in self.steps)
+
+    def reasons(self) -> tuple[str, ...]:
+        """Why each step's action was chosen (the decision that preceded the step)."""
+        return (self.first.reason, *(s.reason for s in self.steps[:-1]))[:len(self.steps)]
+
+    def as_json(self) -> list[dict[str, object]]:
+        """One object per step: its action and why, what came back, the belief after it."""
+        return [{"step": s.index, "phase": phase, "action": s.action, "reason": reason,
+                 "observation": s.observation,
+                 "top_states": [{"state": n, "probability": p} for n, p in s.top_states],
+                 "marginals": s.marginals}
+                for s, phase, reason in zip(self.steps, self.phases, self.reasons(),
+                                            strict=True)]
 
 
 def shipped_scripts() -> tuple[str, ...]:
@@ -113,10 +139,7 @@ def load_script(spec: str | Path) -> Script:
 
 def parse_script(text: str, source: str) -> Script:
     """Read a script's TOML text; every mistake is a :class:`ConfigError` naming ``source``."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{source}: not valid TOML: {error}") from None
+    data = parse_toml(text, source)
     known = {"description", "steps", "decisor", "expect", "phases"}
     for key in data:
         if key not in known:
@@ -197,15 +220,19 @@ def check_script(script: Script, model: POMDP) -> None:
                                   f"in {model.source}")
 
 
-def replay(script: Script, model: POMDP, decisor: Decisor) -> list[Step]:
-    """Run ``script`` on ``model``: the decisor acts from the exact belief, the script answers."""
+def replay(script: Script, model: POMDP, decisor: Decisor) -> ScriptRun:
+    """Run ``script`` on ``model``: the decisor acts from the exact belief, the script answers;
+    each step is one :func:`vigia.supervisor.step.step`."""
     check_script(script, model)
     updater = BeliefUpdater(model)
     belief = model.start.copy()
     phase = script.first_phase
-    steps: list[Step] = []
+    decisor.reset()
+    first = decision = decisor.decide(belief)
+    steps: list[StepRecord] = []
+    phases: list[str] = []
+    beliefs: list[np.ndarray] = []
     for index in range(1, script.steps + 1):
-        decision = decisor.decide(belief)
         action = model.actions[decision.action]
         outcome = script.phases[phase].get(action) or _only_outcome(model, decision.action)
         where = f"script {script.name}, step {index}, phase {phase}"
@@ -214,15 +241,20 @@ def replay(script: Script, model: POMDP, decisor: Decisor) -> list[Step]:
                               f"script does not say what the world returns for it; add "
                               f"{action} = \"OBSERVATION\" to [phases.{phase}]")
         z = _observation(model, outcome.observation, f"{where}, {action}")
-        try:
-            belief = updater.update(belief, decision.action, z)
-        except VigiaError as error:
-            raise ConfigError(f"{where}: {error}") from None
-        order = np.argsort(-belief, kind="stable")[:TOP_STATES]
-        steps.append(Step(
-            index, phase, action, decision.reason, model.observations[z],
-            tuple((model.states[s], float(belief[s])) for s in order if belief[s] > 0),
-            component_marginals(model, belief), belief,
-        ))
+        done = step(updater, decisor, belief, decision.action, z)
+        if done.impossible is not None:
+            raise ConfigError(f"{where}: {model.source}: {done.impossible}; the model says it "
+                              "cannot happen: check the script's observations and the model's "
+                              "observation probabilities")
+        belief, decision = done.belief, done.decision
+        steps.append(StepRecord(
+            index=index, t_start=float(index - 1), t_end=float(index), action=action,
+            ended_by="outcome", outcome=observation_components(model, z),
+            outcome_note=f"phase {phase}", symptoms=(), observation=model.observations[z],
+            top_states=top_states(model, belief, TOP_STATES),
+            marginals=component_marginals(model, belief),
+            next_action=model.actions[decision.action], reason=decision.reason))
+        phases.append(phase)
+        beliefs.append(belief)
         phase = outcome.then or phase
-    return steps
+    return ScriptRun(first, tuple(steps), tuple(phases), tuple(beliefs))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vigia.decision import make_decisor
+from vigia.decision import solved_decisor
 from vigia.decision.alpha import AlphaVectorPolicy, AlphaVectors
 from vigia.errors import ModelError, VigiaError
 from vigia.model.pomdp import POMDP, RewardRules
@@ -86,6 +86,6 @@ def test_decide_batch_agrees_with_decide() -> None:
 
 
 def test_make_decisor_builds_the_policy_from_alpha() -> None:
-    decisor = make_decisor("POLICY", two_state_model(), alpha=VECTORS)
+    decisor = solved_decisor("POLICY", two_state_model(), alpha=VECTORS)
     assert isinstance(decisor, AlphaVectorPolicy)
     assert decisor.decide(np.array([1.0, 0.0])).action == 0

@@ -3,7 +3,7 @@ import pytest
 from scipy.special import xlogy
 
 from vigia.belief import BeliefUpdater
-from vigia.decision import STRATEGIES, DualMode, make_decisor
+from vigia.decision import STRATEGIES, DualMode, make_decisor, solved_decisor
 from vigia.errors import ConfigError, UnknownNameError, VigiaError
 from vigia.model import POMDP, RewardRules
 from vigia.solvers.mdp import value_iteration
@@ -53,20 +53,18 @@ def test_comdp_strategies_on_hand_made_beliefs():
     assert "highest q 189" in q.reason
 
 
-def test_omniscient_needs_the_true_state():
+def test_omni_is_no_decisor_and_make_decisor_never_solves():
     model = tiger()
-    omni = make_decisor("OMNI", model)
-    assert omni.decide(np.array([0.5, 0.5]), true_state=1).action == OPEN_LEFT
-    assert omni.decide_batch(np.full((2, 2), 0.5), np.array([0, 1])).tolist() == [2, 1]
     with pytest.raises(ConfigError, match="only a simulator knows"):
-        omni.decide(np.array([0.5, 0.5]))
-    with pytest.raises(ConfigError, match="pass true_state"):
-        omni.decide_batch(np.full((2, 2), 0.5))
+        make_decisor("OMNI", model)
+    with pytest.raises(ConfigError, match=r"solve it first .*solve\(model, 'comdp'\)"):
+        make_decisor("MLS", model)
+    assert "OMNI" not in STRATEGIES
 
 
 def test_dual_mode_switches_at_the_threshold():
     model = tiger()
-    d_mls = make_decisor("D-MLS", model, threshold=0.5)
+    d_mls = solved_decisor("D-MLS", model, threshold=0.5)
     uncertain = d_mls.decide(np.array([0.5, 0.5]))
     # Opening resets the tiger (entropy 1); listening leaves H(0.85) / log 2 = 0.61.
     h85 = -(0.85 * np.log(0.85) + 0.15 * np.log(0.15)) / np.log(2)
@@ -75,13 +73,13 @@ def test_dual_mode_switches_at_the_threshold():
         {"listen": h85, "open-left": 1.0, "open-right": 1.0})
     sure = d_mls.decide(np.array([0.99, 0.01]))
     assert sure.action == OPEN_RIGHT and "<= K=0.5: most likely state" in sure.reason
-    assert make_decisor("D-MLS", model, threshold=1.0).decide(np.array([0.5, 0.5])).action \
+    assert solved_decisor("D-MLS", model, threshold=1.0).decide(np.array([0.5, 0.5])).action \
         == OPEN_RIGHT
     # Action entropy at the uniform belief: votes (0, 1/2, 1/2), so log 2 / log 3.
-    a_mls = make_decisor("A-MLS", model, threshold=0.6)
+    a_mls = solved_decisor("A-MLS", model, threshold=0.6)
     assert a_mls.entropy(np.array([0.5, 0.5])) == pytest.approx(np.log(2) / np.log(3))
     assert a_mls.decide(np.array([0.5, 0.5])).action == LISTEN
-    assert make_decisor("A-MLS", model, threshold=0.7).decide(np.array([0.5, 0.5])).action \
+    assert solved_decisor("A-MLS", model, threshold=0.7).decide(np.array([0.5, 0.5])).action \
         == OPEN_RIGHT
 
 
@@ -115,12 +113,10 @@ def test_batch_equals_single(name):
     rng = np.random.default_rng(4)
     beliefs = rng.dirichlet(np.full(model.num_states, 0.3), size=200)
     beliefs[:3] = np.full(model.num_states, 1.0 / model.num_states)  # ties
-    true_states = rng.integers(model.num_states, size=200)
     threshold = 0.6 if "-" in name else None
-    decisor = make_decisor(name, model, threshold=threshold)
-    batch = decisor.decide_batch(beliefs, true_states)
-    single = [decisor.decide(b, int(s)).action for b, s in zip(beliefs, true_states,
-                                                                strict=True)]
+    decisor = solved_decisor(name, model, threshold=threshold)
+    batch = decisor.decide_batch(beliefs)
+    single = [decisor.decide(b).action for b in beliefs]
     assert batch.tolist() == single
     assert decisor.name == name
 
@@ -128,14 +124,14 @@ def test_batch_equals_single(name):
 def simulate(model: POMDP, name: str, episodes: int, steps: int, seed: int) -> float:
     """Mean discounted reward of ``name`` from the start belief (a short batched simulation)."""
     rng = np.random.default_rng(seed)
-    decisor = make_decisor(name, model)
+    decisor = solved_decisor(name, model)
     updater = BeliefUpdater(model)
     S, Z = model.num_states, model.num_observations
     states = rng.choice(S, size=episodes, p=model.start)
     beliefs = np.tile(model.start, (episodes, 1))
     total = np.zeros(episodes)
     for t in range(steps):
-        actions = decisor.decide_batch(beliefs, states)
+        actions = decisor.decide_batch(beliefs)
         total += model.discount ** t * model.R[actions, states]
         nxt = np.array([rng.choice(S, p=model.dense_T(a)[s])
                         for a, s in zip(actions, states, strict=True)])
@@ -157,21 +153,21 @@ def test_mls_loses_badly_on_tiger_where_qmdp_does_not():
 def test_make_decisor_errors():
     model = tiger()
     with pytest.raises(UnknownNameError, match="did you mean 'D-MLS'"):
-        make_decisor("D_MLS", model)
+        solved_decisor("D_MLS", model)
     with pytest.raises(ConfigError, match="D-AV needs an entropy threshold"):
-        make_decisor("D-AV", model)
+        solved_decisor("D-AV", model)
     with pytest.raises(ConfigError, match=r"must lie in \[0, 1\].*not 1.5"):
-        make_decisor("A-QMDP", model, threshold=1.5)
+        solved_decisor("A-QMDP", model, threshold=1.5)
     with pytest.raises(ConfigError, match="MLS takes no entropy threshold"):
-        make_decisor("MLS", model, threshold=0.3)
+        solved_decisor("MLS", model, threshold=0.3)
     with pytest.raises(ConfigError, match="vigia solve"):
-        make_decisor("POLICY", model)
+        solved_decisor("POLICY", model)
 
 
 def test_only_dual_modes_take_a_threshold():
-    for name in ("OMNI", "QMDP", "POLICY"):
+    for name in ("QMDP", "POLICY"):
         with pytest.raises(ConfigError, match=f"{name} takes no entropy threshold"):
-            make_decisor(name, tiger(), threshold=0.5)
+            solved_decisor(name, tiger(), threshold=0.5)
 
 
 def test_policy_acts_by_its_alpha_vectors():
@@ -180,7 +176,7 @@ def test_policy_acts_by_its_alpha_vectors():
     # Two vectors: open-right pays where the tiger is left, open-left where it is right.
     alpha = AlphaVectors(np.array([OPEN_RIGHT, OPEN_LEFT]), np.array([[10.0, -100.0],
                                                                      [-100.0, 10.0]]))
-    policy = make_decisor("POLICY", tiger(), alpha=alpha)
+    policy = solved_decisor("POLICY", tiger(), alpha=alpha)
     assert policy.name == "POLICY"
     assert policy.decide(np.array([0.9, 0.1])).action == OPEN_RIGHT
     assert policy.decide_batch(np.array([[0.9, 0.1], [0.2, 0.8]])).tolist() == [2, 1]
@@ -188,16 +184,8 @@ def test_policy_acts_by_its_alpha_vectors():
 
 @pytest.mark.parametrize("name", ["MLS", "AV", "QMDP", "D-MLS", "A-AV"])
 def test_beliefs_of_the_wrong_shape_are_refused(name):
-    decisor = make_decisor(name, tiger(), threshold=0.5 if "-" in name else None)
+    decisor = solved_decisor(name, tiger(), threshold=0.5 if "-" in name else None)
     with pytest.raises(VigiaError, match=r"shape \(3,\), expected \(S,\) with S=2"):
         decisor.decide(np.ones(3) / 3)
     with pytest.raises(VigiaError, match=r"shape \(2,\), expected \(B, S\)"):
         decisor.decide_batch(np.array([0.5, 0.5]))
-
-
-def test_omniscient_checks_the_true_state():
-    omni = make_decisor("OMNI", tiger())
-    with pytest.raises(VigiaError, match=r"true states must lie in 0\.\.1"):
-        omni.decide(np.array([0.5, 0.5]), true_state=2)
-    with pytest.raises(VigiaError, match="true states"):
-        omni.decide_batch(np.full((2, 2), 0.5), np.array([0, -1]))

@@ -39,7 +39,7 @@ def test_nominal_follows_the_path(robot):
     assert model.actions[mdp.policy[nominal]] == "FP"
     for name in NAMES:
         decisor = make_decisor(name, model, mdp=mdp, threshold=0.2 if "-" in name else None)
-        assert model.actions[decisor.decide(model.start, nominal).action] == "FP", name
+        assert model.actions[decisor.decide(model.start).action] == "FP", name
 
 
 def test_split_belief_between_two_problems(robot):
@@ -64,7 +64,6 @@ def test_split_belief_between_two_problems(robot):
 def test_batch_equals_single_on_visited_beliefs(robot, name):
     model, mdp = robot
     beliefs = visited_beliefs(model, 120, 30, seed=3)
-    truth = np.argmax(beliefs, axis=1)
     decisor = make_decisor(name, model, mdp=mdp, threshold=0.15 if "-" in name else None)
-    single = [decisor.decide(b, int(s)).action for b, s in zip(beliefs, truth, strict=True)]
-    assert decisor.decide_batch(beliefs, truth).tolist() == single
+    single = [decisor.decide(b).action for b in beliefs]
+    assert decisor.decide_batch(beliefs).tolist() == single

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from vigia.decision import make_decisor
+from vigia.decision import solved_decisor
 from vigia.errors import ParseError
 from vigia.explain import parse_script, replay
 from vigia.formats.factored import parse_factored
@@ -72,5 +72,5 @@ def test_the_script_example_runs_as_it_expects():
     (block,) = _blocks("toml")
     script = parse_script(block, "<doc>")
     model = robot_model()
-    actions = tuple(s.action for s in replay(script, model, make_decisor(script.decisor, model)))
+    actions = tuple(s.action for s in replay(script, model, solved_decisor(script.decisor, model)))
     assert actions == script.expect

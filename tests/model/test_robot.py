@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vigia.belief import BeliefUpdater
-from vigia.decision import make_decisor
+from vigia.decision import solved_decisor
 from vigia.explain import load_script, replay
 from vigia.formats import load_model
 from vigia.formats.cassandra import read_pomdp, write_pomdp
@@ -78,7 +78,7 @@ def test_the_comdp_policy_is_sane():
 
 def test_mls_follows_the_path_while_nothing_fires():
     model = robot_model()
-    mls = make_decisor("MLS", model)
+    mls = solved_decisor("MLS", model)
     updater = BeliefUpdater(model)
     belief = model.start
     for _ in range(20):
@@ -101,7 +101,7 @@ def test_give_up_starts_the_next_task():
 def test_the_scripted_runs_of_section_6_1_give_the_papers_actions(script):
     model = robot_model()
     loaded = load_script(script)
-    steps = replay(loaded, model, make_decisor("MLS", model))
+    steps = replay(loaded, model, solved_decisor("MLS", model))
     actions = [s.action for s in steps]
     assert tuple(actions) == loaded.expect
     recoveries = [a for a in actions if a != "FP"]
@@ -110,13 +110,13 @@ def test_the_scripted_runs_of_section_6_1_give_the_papers_actions(script):
 
 def test_invisible_obstacle_beliefs_move_as_the_paper_tells():
     model = robot_model()
-    steps = replay(load_script("invisible-obstacle"), model, make_decisor("MLS", model))
+    steps = replay(load_script("invisible-obstacle"), model, solved_decisor("MLS", model))
     ma = next(i for i, s in enumerate(steps) if s.action == "MA")
     np_ = next(i for i, s in enumerate(steps) if s.action == "NP")
     nnp, rt_pp = model.state_index("NNP"), model.state_index("RT_PP")
     assert steps[ma - 1].top_states[0][0] == "RT_PP"  # PP/RT rose ...
-    assert steps[ma - 1].belief[rt_pp] > steps[1].belief[rt_pp]
-    assert steps[ma - 1].belief[nnp] < steps[1].belief[nnp]  # ... while NNP fell
+    assert steps.beliefs[ma - 1][rt_pp] > steps.beliefs[1][rt_pp]
+    assert steps.beliefs[ma - 1][nnp] < steps.beliefs[1][nnp]  # ... while NNP fell
     assert steps[ma].marginals["RT"] < 0.5 * steps[ma - 1].marginals["RT"]  # MA cleared RT
     assert steps[np_ - 1].top_states[0][0] == "NNP_PP"
 

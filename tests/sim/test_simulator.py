@@ -7,12 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from vigia.decision import make_decisor
+from vigia.decision import solved_decisor
 from vigia.errors import ConfigError
 from vigia.formats import load_model
 from vigia.sim.baselines import ConstantAction, ObservingDecisor
 from vigia.sim.events import BLOCK, CommonDraws
+from vigia.sim.oracle import Omniscient
 from vigia.sim.simulator import Simulator, Start, horizon_for, standard_starts
+from vigia.solvers.mdp import value_iteration
 from vigia.solvers.pointbased import solve
 
 
@@ -20,15 +22,15 @@ def test_two_identical_decisors_meet_the_same_events(tiger_model) -> None:
     sim = Simulator(tiger_model)
     start = standard_starts(tiger_model)["random"]
     draws = CommonDraws(11, 300)
-    first = sim.run(make_decisor("QMDP", tiger_model), start, draws)
-    second = sim.run(make_decisor("QMDP", tiger_model), start, draws)
+    first = sim.run(solved_decisor("QMDP", tiger_model), start, draws)
+    second = sim.run(solved_decisor("QMDP", tiger_model), start, draws)
     assert np.array_equal(first, second)
     assert np.unique(first).size > 1  # the episodes differ among themselves
 
 
 def test_a_seed_reproduces_and_another_seed_differs(tiger_model) -> None:
     sim = Simulator(tiger_model)
-    decisor = make_decisor("MLS", tiger_model)
+    decisor = solved_decisor("MLS", tiger_model)
     start = standard_starts(tiger_model)["random"]
     a = sim.run(decisor, start, CommonDraws(5, 200))
     assert np.array_equal(a, sim.run(decisor, start, CommonDraws(5, 200)))
@@ -37,7 +39,7 @@ def test_a_seed_reproduces_and_another_seed_differs(tiger_model) -> None:
 
 def test_returns_do_not_depend_on_how_episodes_are_chunked(tiger_model) -> None:
     sim = Simulator(tiger_model)
-    decisor = make_decisor("QMDP", tiger_model)
+    decisor = solved_decisor("QMDP", tiger_model)
     start = standard_starts(tiger_model)["random"]
     draws = CommonDraws(2, 2 * BLOCK + 10)
     together = sim.run(decisor, start, draws)
@@ -49,16 +51,16 @@ def test_returns_do_not_depend_on_how_episodes_are_chunked(tiger_model) -> None:
 def test_an_observing_decisor_that_reads_beliefs_gets_one_row_per_episode(tiger_model) -> None:
     """Episodes that share a belief are decided together, except for a decisor with memory per
     episode: it gets every episode's belief, and acts as the same decisor without memory."""
-    inner = make_decisor("QMDP", tiger_model)
+    inner = solved_decisor("QMDP", tiger_model)
 
     class Observing(ObservingDecisor):
         name = "QMDP+"
 
-        def decide(self, belief, true_state=None):
-            return inner.decide(belief, true_state)
+        def decide(self, belief):
+            return inner.decide(belief)
 
-        def decide_batch(self, beliefs, true_states=None):
-            assert len(beliefs) == self.size == len(true_states)
+        def decide_batch(self, beliefs):
+            assert len(beliefs) == self.size
             return inner.decide_batch(beliefs)
 
         def start_batch(self, size: int) -> None:
@@ -114,7 +116,7 @@ def test_a_horizon_too_long_to_simulate_must_be_asked_for() -> None:
 def test_a_start_that_is_no_distribution_is_refused(tiger_model, state, belief, message) -> None:
     start = Start("bad", np.array(state), np.array(belief))
     with pytest.raises(ConfigError, match=message):
-        Simulator(tiger_model).run(make_decisor("MLS", tiger_model), start, CommonDraws(0, 5))
+        Simulator(tiger_model).run(solved_decisor("MLS", tiger_model), start, CommonDraws(0, 5))
 
 
 def test_discount_one_needs_a_horizon(make_random_model) -> None:
@@ -144,10 +146,11 @@ def test_omni_is_best_on_average(tiger_model) -> None:
     sim = Simulator(tiger_model)
     draws = CommonDraws(4, 500)
     for start in standard_starts(tiger_model).values():
-        omni = sim.run(make_decisor("OMNI", tiger_model), start, draws).mean()
+        omni = sim.run(Omniscient(tiger_model, value_iteration(tiger_model)), start,
+                       draws).mean()
         for name in ("MLS", "AV", "QMDP", "D-QMDP", "A-MLS"):
             kwargs = {"threshold": 0.3} if "-" in name else {}
-            other = sim.run(make_decisor(name, tiger_model, **kwargs), start, draws).mean()
+            other = sim.run(solved_decisor(name, tiger_model, **kwargs), start, draws).mean()
             assert omni >= other
 
 
@@ -171,7 +174,7 @@ def test_a_solved_policy_earns_the_published_value_of_rocksample(corpus_dir) -> 
     found = solve(model, time_limit=10, rng=np.random.default_rng(0))
     assert found.converged
     sim = Simulator(model, tolerance=1e-3)
-    policy = make_decisor("POLICY", model, alpha=found.alpha)
+    policy = solved_decisor("POLICY", model, alpha=found.alpha)
     returns = sim.run(policy, standard_starts(model)["model"], CommonDraws(0, 2000))
     ci = 1.96 * returns.std(ddof=1) / math.sqrt(returns.size)
     assert abs(returns.mean() - 17.9245) < ci + sim.tail_bound

@@ -248,10 +248,10 @@ def test_configuration_errors(robot, corridor, tmp_path):
 
 def test_a_failing_decisor_ends_the_trace_with_the_error_and_raises(robot, corridor):
     class Broken(MostLikelyState):
-        def decide(self, belief, true_state=None):  # type: ignore[no-untyped-def]
+        def decide(self, belief):  # type: ignore[no-untyped-def]
             if belief[0] < 0.9:
                 raise RuntimeError("no policy for this belief")
-            return super().decide(belief, true_state)
+            return super().decide(belief)
 
     stream = io.StringIO()
     clock, adapter = corridor()

@@ -9,8 +9,8 @@ def test_public_names():
     assert vigia.supervisor.__all__ == [
         "DEFAULT_TIMEOUTS", "FOLLOW_PATH", "ActionOutcome", "Adapter", "AdapterError", "Clock",
         "FakeAdapter", "JsonlTrace", "RunResult", "SimulatedClock", "Sink", "StepRecord",
-        "StopReason", "Supervisor", "SupervisorConfig", "Telemetry", "WallClock", "path_length",
-        "read_trace"]
+        "StepResult", "StopReason", "Supervisor", "SupervisorConfig", "Telemetry", "WallClock",
+        "path_length", "read_trace"]
     assert vigia.monitors.__all__ == [
         "MONITOR_KINDS", "LoopMonitor", "Monitor", "MotionProgressMonitor", "ProgressMonitor",
         "SpinMonitor", "Symptom", "Watchdog", "build_monitors", "load_monitors", "read_config"]

@@ -209,6 +209,16 @@ class BeliefUpdater:
                ) -> np.ndarray:
         """The posterior belief after doing ``action`` in ``belief`` and observing
         ``observation`` (eq. 6); a new array."""
+        posterior, impossible = self.update_or_predict(belief, action, observation)
+        if impossible is not None:
+            self._impossible(impossible)
+        return posterior
+
+    def update_or_predict(self, belief: np.ndarray, action: int | str,
+                          observation: int | str) -> tuple[np.ndarray, str | None]:
+        """The posterior (eq. 6) and ``None``; or, where the observation has probability 0
+        under the belief, the predicted belief ``b T[a]`` and why, whatever ``on_impossible``
+        says. The supervisor's step reports the why; nothing is raised or warned."""
         a, z = self._action(action), self._observation(observation)
         belief = self._beliefs(belief, 1)
         u = self._predict_one(belief, a)
@@ -216,26 +226,28 @@ class BeliefUpdater:
         total = u.sum()
         if 0.0 < total < np.inf:
             u /= total
-            return u
+            return u, None
         if not np.isfinite(total):
             raise VigiaError("belief has non-finite entries: " + repr(belief[:8]))
-        return self._impossible(belief, a, z)
+        return self._predict_one(belief, a), self._why_impossible(belief, a, z)
 
-    def _impossible(self, belief: np.ndarray, a: int, z: int, row: int | None = None
-                    ) -> np.ndarray:
+    def _why_impossible(self, belief: np.ndarray, a: int, z: int, row: int | None = None
+                        ) -> str:
         model = self.model
         which = "the belief" if row is None else f"belief {row} of the batch"
-        what = (f"observation {model.observations[z]!r} has probability 0 after action "
+        return (f"observation {model.observations[z]!r} has probability 0 after action "
                 f"{model.actions[a]!r} from {which} [{describe_belief(model, belief)}]")
+
+    def _impossible(self, what: str) -> None:
+        """Raise or warn, as ``on_impossible`` says, for the impossible observation ``what``."""
         if self.on_impossible == "raise":
             raise ImpossibleObservationError(
-                f"{model.source}: {what}; the model says it cannot happen: check the observation "
-                "source and the model's observation probabilities, or update with "
+                f"{self.model.source}: {what}; the model says it cannot happen: check the "
+                "observation source and the model's observation probabilities, or update with "
                 "on_impossible='predict' to keep the predicted belief"
             )
         warnings.warn(f"{what}; keeping the predicted belief", ImpossibleObservationWarning,
                       stacklevel=3)
-        return self.predict(belief, a)
 
     # -- a batch ---------------------------------------------------------------------------
 
@@ -268,5 +280,7 @@ class BeliefUpdater:
         for i in np.flatnonzero(failed):
             if not np.all(np.isfinite(beliefs[i])):
                 raise VigiaError(f"belief {i} of the batch has non-finite entries")
-            out[i] = self._impossible(beliefs[i], int(actions[i]), int(observations[i]), i)
+            a, z = int(actions[i]), int(observations[i])
+            self._impossible(self._why_impossible(beliefs[i], a, z, i))
+            out[i] = self._predict_one(beliefs[i], a)
         return out

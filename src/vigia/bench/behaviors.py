@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from vigia.bench.controller import HEADINGS, MARGIN, PathFollower, free_distance
+from vigia.core.telemetry import ActionOutcome
 from vigia.monitors.geometry import wrap_angle
-from vigia.supervisor.telemetry import ActionOutcome
 
 if TYPE_CHECKING:
     from vigia.bench.world import BenchWorld

@@ -17,13 +17,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from vigia.bench.floor import Floor
+from vigia.extras import require
 
+yaml = require("bench", "yaml")
 with contextlib.redirect_stdout(io.StringIO()):  # IR-SIM prints its matplotlib backend attempts
-    import irsim
-    from irsim.world.sensors.lidar2d import Lidar2D
+    irsim = require("bench", "irsim")
+    Lidar2D = require("bench", "irsim.world.sensors.lidar2d").Lidar2D
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,8 @@ from vigia.bench.navigation import Navigation
 from vigia.bench.planner import GridPlanner
 from vigia.bench.scenario import Fault, Scenario
 from vigia.bench.simulation import Simulation
+from vigia.core.telemetry import Telemetry
 from vigia.errors import UnknownNameError
-from vigia.supervisor.telemetry import Telemetry
 
 #: How near the true goal the robot must be for a task to count as reached.
 REACHED = 0.5

@@ -7,8 +7,8 @@ import argparse
 import json
 import textwrap
 
-from vigia.decision import STRATEGIES, make_decisor
-from vigia.explain import Step, load_script, replay, shipped_scripts
+from vigia.decision import STRATEGIES, solved_decisor
+from vigia.explain import ScriptRun, load_script, replay, shipped_scripts
 from vigia.formats import load_model
 
 HELP = "replay a scripted run (blocked-corridor, invisible-obstacle, or a file) and explain it"
@@ -19,7 +19,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         "the path of a script file (docs/model-language.md, 'Scripted runs')")
     parser.add_argument("--model", default="robot",
                         help="a factored or .POMDP model file, or 'robot' (default)")
-    parser.add_argument("--decisor", choices=[s for s in STRATEGIES if s not in ("OMNI", "POLICY")],
+    parser.add_argument("--decisor", choices=[s for s in STRATEGIES if s != "POLICY"],
                         help="the strategy that picks each action (default: the script's, "
                              "MLS for the shipped ones, as in the paper)")
     parser.add_argument("--threshold", type=float, metavar="K",
@@ -32,11 +32,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     script = load_script(args.script)
     model = load_model(args.model)
-    decisor = make_decisor(args.decisor or script.decisor, model, threshold=args.threshold)
+    decisor = solved_decisor(args.decisor or script.decisor, model, threshold=args.threshold)
     steps = replay(script, model, decisor)
-    actions = tuple(s.action for s in steps)
+    actions = steps.actions
     if args.json:
-        print(json.dumps([s.as_dict() for s in steps], indent=1))
+        print(json.dumps(steps.as_json(), indent=1))
     else:
         print(textwrap.fill(script.description, 96, initial_indent=f"{script.name}: ",
                             subsequent_indent="  ", break_on_hyphens=False))
@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     return 1
 
 
-def table(steps: list[Step]) -> list[str]:
+def table(steps: ScriptRun) -> list[str]:
     """The step table: action, observation, the most likely states, each marginal, and why."""
     components = list(steps[0].marginals) if steps else []
     head = (f"{'step':>4}  {'action':<6}  {'observation':<12}  {'most likely states':<34}  "
@@ -61,9 +61,9 @@ def table(steps: list[Step]) -> list[str]:
     lines = ["each step: the action chosen from the belief so far (why), the observation that "
              "came back, and the belief after it (most likely states, each component's "
              "marginal)", "", head, "-" * len(head)]
-    for s in steps:
+    for s, reason in zip(steps, steps.reasons(), strict=True):
         top = ", ".join(f"{name} {p:.2f}" for name, p in s.top_states)
         lines.append(f"{s.index:>4}  {s.action:<6}  {s.observation:<12}  {top:<34}  "
                      + "  ".join(f"{s.marginals[c]:>5.2f}" for c in components))
-        lines.append(f"{'':>4}  why: {s.reason}")
+        lines.append(f"{'':>4}  why: {reason}")
     return lines

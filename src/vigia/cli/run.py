@@ -81,13 +81,13 @@ def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrin
     """Run ``scenario``, write its trace and figure into ``out`` (and a bag into ``bag``);
     ``printer`` prints the decisions and the outcome. The run's summary."""
     from vigia.bench.runner import run_scenario
-    from vigia.decision import make_decisor
+    from vigia.decision import solved_decisor
     from vigia.formats import load_model
     from vigia.plots.bench import plot_run
     from vigia.supervisor import JsonlTrace
 
     pomdp = load_model(model)
-    chosen = make_decisor(decisor, pomdp) if decisor else None  # a bad name before any file
+    chosen = solved_decisor(decisor, pomdp) if decisor else None  # a bad name before any file
     stem = out / f"{scenario.name}-seed{seed}"
     sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
     if bag is not None:

@@ -1,18 +1,18 @@
 """Decisors: from a belief to an action, with the reason (paper section 5.2).
 
-:func:`make_decisor` builds any strategy of :data:`STRATEGIES` by name; the COMDP strategies
-solve the model's MDP once unless given its solution.
+:func:`make_decisor` builds any strategy of :data:`STRATEGIES` by name from what the model was
+solved into (:func:`vigia.solvers.solve`); it never solves. :func:`solved_decisor` is the short
+path of the command line and the supervisor: it solves what the strategy needs, then makes it.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-from vigia.decision.base import TIE_TOLERANCE, Decision, Decisor, first_best
+from vigia.core.alpha import AlphaVectors
+from vigia.decision.alpha import AlphaVectorPolicy
+from vigia.decision.base import TIE_TOLERANCE, Decision, Decisor, ObservingDecisor, first_best
 from vigia.decision.comdp import (
     BeliefWeightedScore,
     MostLikelyState,
-    Omniscient,
     action_voting,
     policy_votes,
     qmdp,
@@ -20,16 +20,14 @@ from vigia.decision.comdp import (
 from vigia.decision.dual import DualMode
 from vigia.errors import ConfigError, UnknownNameError
 from vigia.model import POMDP
-
-if TYPE_CHECKING:
-    from vigia.decision.alpha import AlphaVectors
-    from vigia.solvers.mdp import MDPSolution
+from vigia.solvers.mdp import MDPSolution, value_iteration
 
 _COMDP = {"MLS": MostLikelyState, "AV": action_voting, "QMDP": qmdp}
 
-#: Every strategy name :func:`make_decisor` knows, in the order of tables.
+#: Every strategy name :func:`make_decisor` knows, in the order of tables. (OMNI, the bound that
+#: reads the true state, is the simulator's: :class:`vigia.sim.Omniscient`.)
 STRATEGIES: tuple[str, ...] = (
-    "OMNI", "MLS", "AV", "QMDP",
+    "MLS", "AV", "QMDP",
     "D-MLS", "D-AV", "D-QMDP", "A-MLS", "A-AV", "A-QMDP",
     "POLICY",
 )
@@ -40,10 +38,13 @@ def make_decisor(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
                  ) -> Decisor:
     """The decisor ``name`` for ``model``.
 
-    ``mdp`` is the COMDP solution (solved here when omitted and needed); ``threshold`` is the
-    normalized entropy K in [0, 1] of the D-/A- strategies; ``alpha`` the
-    :class:`~vigia.decision.alpha.AlphaVectors` that POLICY acts by.
+    ``mdp`` is the COMDP solution the COMDP strategies act by (``solve(model, "comdp")``);
+    ``threshold`` is the normalized entropy K in [0, 1] of the D-/A- strategies; ``alpha`` the
+    :class:`~vigia.core.alpha.AlphaVectors` that POLICY acts by.
     """
+    if name == "OMNI":
+        raise ConfigError("OMNI reads the true state, which only a simulator knows: it is the "
+                          "simulator's oracle (vigia.sim.Omniscient), not a decisor")
     if name not in STRATEGIES:
         raise UnknownNameError("strategy", name, STRATEGIES)
     mode, _, inner = name.rpartition("-")
@@ -55,33 +56,40 @@ def make_decisor(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
         if alpha is None:
             raise ConfigError("POLICY acts by alpha vectors: solve the model first (vigia "
                               "solve MODEL -o POLICY.alpha) and pass them as alpha")
-        from vigia.decision.alpha import AlphaVectorPolicy
-
         return AlphaVectorPolicy(model, alpha)
     if mdp is None:
-        from vigia.solvers.mdp import value_iteration
-
-        mdp = value_iteration(model)
-    if name == "OMNI":
-        return Omniscient(model, mdp)
+        raise ConfigError(f"{name} acts by the COMDP policy: solve it first "
+                          "(vigia.solvers.solve(model, 'comdp')) and pass it as mdp")
     base = _COMDP[inner](model, mdp)
     if not mode:
         return base
     assert threshold is not None
     return DualMode(model, base, mdp.policy, threshold, "state" if mode == "D" else "action")
 
+
+def solved_decisor(name: str, model: POMDP, *, threshold: float | None = None,
+                   alpha: AlphaVectors | None = None) -> Decisor:
+    """:func:`make_decisor` after solving the COMDP by value iteration where ``name`` needs it:
+    the short path for the command line and a supervisor built from a config."""
+    needs_mdp = name in STRATEGIES and name != "POLICY"
+    return make_decisor(name, model, mdp=value_iteration(model) if needs_mdp else None,
+                        threshold=threshold, alpha=alpha)
+
+
 __all__ = [
     "STRATEGIES",
     "TIE_TOLERANCE",
+    "AlphaVectorPolicy",
     "BeliefWeightedScore",
     "Decision",
     "Decisor",
     "DualMode",
     "MostLikelyState",
-    "Omniscient",
+    "ObservingDecisor",
     "action_voting",
     "first_best",
     "make_decisor",
     "policy_votes",
     "qmdp",
+    "solved_decisor",
 ]

@@ -1,39 +1,23 @@
 """The one interface every decisor follows: a belief in, an action and its reasons out.
 
-A decisor is made from a model (and whatever it was solved into: a COMDP policy, Q values, alpha
-vectors). :meth:`Decisor.decide` serves the supervisor, one belief at a time, and explains itself;
-:meth:`Decisor.decide_batch` serves the simulator, many beliefs at once, without explanations.
-``true_states`` is given only by evaluation code; only the omniscient bound reads it.
+A decisor is made from a model and what it was solved into (a COMDP policy, Q values, alpha
+vectors; see :func:`vigia.solvers.solve`). The loop that runs it
+(:func:`vigia.supervisor.step.step`, the simulator) calls, in this order: :meth:`Decisor.reset`
+when an episode or run begins, then per step :meth:`Decisor.decide` (or
+:meth:`Decisor.decide_batch` for many episodes at once) and, once the action is done and its
+observation known, :meth:`Decisor.observe`. The simulator's
+omniscient bound (OMNI) is no decisor: it reads the true state, which only a simulator knows
+(:class:`vigia.sim.Oracle`).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-#: Scores within ``TIE_TOLERANCE * (1 + |best|)`` of the best count as tied (rounding noise
-#: of a batch matrix product against a single one must not change a choice).
-TIE_TOLERANCE = 1e-9
-
-
-def first_best(scores: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Index of the highest score along ``axis``; ties (see :data:`TIE_TOLERANCE`) go to the
-    lowest index, so every decisor breaks ties the same, deterministic way."""
-    best = scores.max(axis=axis, keepdims=True)
-    return np.argmax(scores >= best - TIE_TOLERANCE * (1.0 + np.abs(best)), axis=axis)
-
-
-@dataclass(frozen=True)
-class Decision:
-    """An action index, the decisor's name, and the numbers that made it choose so."""
-
-    action: int
-    decisor: str
-    reason: str
-    #: The numbers used, e.g. ``{"votes": {...}}`` or ``{"q": {...}, "entropy": 0.4}``.
-    numbers: dict[str, object] = field(default_factory=dict)
+from vigia.core.decision import TIE_TOLERANCE, Decision, first_best
 
 
 class Decisor(ABC):
@@ -41,18 +25,47 @@ class Decisor(ABC):
 
     #: The strategy's name as tables and the command line show it (``MLS``, ``D-QMDP``, ...).
     name: str
+    #: Whether :meth:`decide` reads the belief; a simulator keeps no beliefs for one that does not.
+    reads_belief: ClassVar[bool] = True
 
     @abstractmethod
-    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+    def decide(self, belief: np.ndarray) -> Decision:
         """The action for one belief ``(S,)``, with the reason; called once per supervision step."""
 
-    def decide_batch(
-        self, beliefs: np.ndarray, true_states: np.ndarray | None = None
-    ) -> np.ndarray:
+    def decide_batch(self, beliefs: np.ndarray) -> np.ndarray:
         """Actions ``(B,)`` for beliefs ``(B, S)``; override with a vectorized version."""
-        states = [None] * len(beliefs) if true_states is None else list(true_states)
-        return np.array([self.decide(b, s).action for b, s in zip(beliefs, states, strict=True)],
-                        dtype=np.int64)
+        return np.array([self.decide(b).action for b in beliefs], dtype=np.int64)
+
+    def observe(self, action: int, observation: int) -> None:  # noqa: B027 - most ignore it
+        """Take note of the action done and the observation it brought (indices of the model);
+        called after each step, before the next :meth:`decide`."""
 
     def reset(self) -> None:  # noqa: B027 - most decisors are stateless
         """Forget any memory at the start of an episode or task (round-robin baselines use it)."""
+
+
+class ObservingDecisor(Decisor):
+    """A decisor that keeps a history of actions and observations, not only the belief.
+
+    Its memory is per episode: the simulator calls :meth:`start_batch` before a batch of
+    episodes, :meth:`decide_batch` with one belief row per episode, and :meth:`observe_batch`
+    after each step; one run (the supervisor) is a batch of one, :meth:`observe` its update.
+    """
+
+    def reset(self) -> None:
+        self.start_batch(1)
+
+    def observe(self, action: int, observation: int) -> None:
+        self.observe_batch(np.array([action], dtype=np.int64),
+                           np.array([observation], dtype=np.int64))
+
+    @abstractmethod
+    def start_batch(self, size: int) -> None:
+        """Begin ``size`` episodes with an empty history; called before their first decision."""
+
+    @abstractmethod
+    def observe_batch(self, actions: np.ndarray, observations: np.ndarray) -> None:
+        """Take note of the actions ``(B,)`` done and observations ``(B,)`` got in the last step."""
+
+
+__all__ = ["TIE_TOLERANCE", "Decision", "Decisor", "ObservingDecisor", "first_best"]

@@ -1,10 +1,10 @@
-"""Decisors over the COMDP policy (paper section 5.2, after Cassandra 1998): OMNI, MLS, AV, QMDP.
+"""Decisors over the COMDP policy (paper section 5.2, after Cassandra 1998): MLS, AV, QMDP.
 
 Each reads a :class:`~vigia.solvers.mdp.MDPSolution` of the model: MLS acts by the COMDP policy
 in the most likely state (eq. 7); AV and QMDP both score each action by a belief-weighted sum
 ``P_a(b) = sum_s b(s) W[s, a]`` and take the best, with ``W`` the policy's votes ``d(pi(s), a)``
-for AV (eq. 8-10) and the action values ``Q(a, s)`` for QMDP (eq. 11); OMNI acts by the policy
-in the true state, which only a simulator knows. Ties go to the lowest index.
+for AV (eq. 8-10) and the action values ``Q(a, s)`` for QMDP (eq. 11). Ties go to the lowest
+index. (OMNI, the policy in the true state, is the simulator's oracle: :mod:`vigia.sim.oracle`.)
 """
 
 from __future__ import annotations
@@ -15,7 +15,6 @@ import numpy as np
 
 from vigia.belief import as_beliefs
 from vigia.decision.base import Decision, Decisor, first_best
-from vigia.errors import ConfigError, VigiaError
 from vigia.model import POMDP
 
 if TYPE_CHECKING:
@@ -29,37 +28,6 @@ def policy_votes(policy: np.ndarray, num_actions: int) -> np.ndarray:
     return votes
 
 
-class Omniscient(Decisor):
-    """The COMDP policy applied to the true state: the upper bound the paper compares with."""
-
-    name = "OMNI"
-
-    def __init__(self, model: POMDP, mdp: MDPSolution) -> None:
-        self.model, self.policy = model, mdp.policy
-
-    def _states(self, true_states: np.ndarray | int | None) -> np.ndarray:
-        if true_states is None:
-            raise ConfigError("OMNI sees the true state, which only a simulator knows: pass "
-                              "true_state (or use another strategy on a robot)")
-        states = np.asarray(true_states, dtype=np.int64)
-        S = self.model.num_states
-        if states.size and (states.min() < 0 or states.max() >= S):
-            raise VigiaError(f"true states must lie in 0..{S - 1}, got {true_states!r}")
-        return states
-
-    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
-        true_state = int(self._states(true_state))
-        a = int(self.policy[true_state])
-        return Decision(a, self.name,
-                        f"true state {self.model.states[true_state]}: COMDP policy "
-                        f"{self.model.actions[a]}",
-                        {"true_state": self.model.states[true_state]})
-
-    def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
-                     ) -> np.ndarray:
-        return self.policy[self._states(true_states)]
-
-
 class MostLikelyState(Decisor):
     """MLS (eq. 7): the COMDP action of the most likely state (ties: the lowest state index)."""
 
@@ -68,7 +36,7 @@ class MostLikelyState(Decisor):
     def __init__(self, model: POMDP, mdp: MDPSolution) -> None:
         self.model, self.policy = model, mdp.policy
 
-    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+    def decide(self, belief: np.ndarray) -> Decision:
         belief = as_beliefs(belief, self.model.num_states, 1)
         s = int(first_best(belief))
         a = int(self.policy[s])
@@ -78,8 +46,7 @@ class MostLikelyState(Decisor):
                         f"{self.model.actions[a]}",
                         {"state": state, "probability": float(belief[s])})
 
-    def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
-                     ) -> np.ndarray:
+    def decide_batch(self, beliefs: np.ndarray) -> np.ndarray:
         return self.policy[first_best(as_beliefs(beliefs, self.model.num_states, 2), axis=1)]
 
 
@@ -91,7 +58,7 @@ class BeliefWeightedScore(Decisor):
         self.name, self.model, self.label = name, model, label
         self.weights = np.ascontiguousarray(weights, dtype=np.float64)
 
-    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+    def decide(self, belief: np.ndarray) -> Decision:
         scores = as_beliefs(belief, self.model.num_states, 1) @ self.weights
         a = int(first_best(scores))
         return Decision(a, self.name,
@@ -99,8 +66,7 @@ class BeliefWeightedScore(Decisor):
                         {self.label: dict(zip(self.model.actions, scores.tolist(),
                                               strict=True))})
 
-    def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
-                     ) -> np.ndarray:
+    def decide_batch(self, beliefs: np.ndarray) -> np.ndarray:
         return first_best(as_beliefs(beliefs, self.model.num_states, 2) @ self.weights, axis=1)
 
 

@@ -109,11 +109,11 @@ class DualMode(Decisor):
         # H(X | z) >= 0; rounding can leave -1e-16 where it is 0.
         return np.maximum(found / self._scale, 0.0)
 
-    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+    def decide(self, belief: np.ndarray) -> Decision:
         belief = as_beliefs(belief, self.model.num_states, 1)
         h = float(self.entropy(belief))
         if h <= self.threshold:
-            inner = self.base.decide(belief, true_state)
+            inner = self.base.decide(belief)
             return Decision(inner.action, self.name,
                             f"{self.entropy_of} entropy {h:.3f} <= K={self.threshold:g}: "
                             f"{inner.reason}",
@@ -128,14 +128,12 @@ class DualMode(Decisor):
                          "expected_entropy": dict(zip(self.model.actions, expected.tolist(),
                                                       strict=True))})
 
-    def decide_batch(self, beliefs: np.ndarray, true_states: np.ndarray | None = None
-                     ) -> np.ndarray:
+    def decide_batch(self, beliefs: np.ndarray) -> np.ndarray:
         beliefs = as_beliefs(beliefs, self.model.num_states, 2)
         certain = self.entropy(beliefs) <= self.threshold
         actions = np.empty(beliefs.shape[0], dtype=np.int64)
         if certain.any():
-            states = None if true_states is None else np.asarray(true_states)[certain]
-            actions[certain] = self.base.decide_batch(beliefs[certain], states)
+            actions[certain] = self.base.decide_batch(beliefs[certain])
         if not certain.all():
             actions[~certain] = first_best(-self.expected_entropy(beliefs[~certain]), axis=1)
         return actions

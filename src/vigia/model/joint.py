@@ -73,3 +73,10 @@ def component_marginals(model: POMDP, belief: np.ndarray) -> dict[str, float]:
     names = _names(model)
     probs = np.asarray(belief, dtype=np.float64) @ names.membership
     return {c: float(p) for c, p in zip(names.components, probs, strict=True)}
+
+
+def top_states(model: POMDP, belief: np.ndarray, count: int) -> tuple[tuple[str, float], ...]:
+    """The ``count`` most probable states of ``belief`` with their probabilities, best first
+    (ties: the lower index); states of probability 0 are left out."""
+    order = np.argsort(-belief, kind="stable")[:count]
+    return tuple((model.states[s], float(belief[s])) for s in order if belief[s] > 0)

@@ -20,42 +20,17 @@ import math
 from abc import ABC, abstractmethod
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
-from vigia.errors import ConfigError
-
-if TYPE_CHECKING:
-    from vigia.supervisor.telemetry import Telemetry
+from vigia.core.config import in_range
+from vigia.core.symptoms import Symptom
+from vigia.core.telemetry import Telemetry
 
 #: Times closer than this (seconds) are the same time: a bag stores nanoseconds, and sums of
 #: float ticks drift by far less, so a recorded run replays on the same ticks.
 TIME_RESOLUTION = 1e-6
 #: Telemetry more than this many seconds apart is a hole in the data (10 missed samples at 10 Hz).
 DEFAULT_MAX_GAP = 1.0
-
-
-@dataclass(frozen=True)
-class Symptom:
-    """A monitor's firing: which monitor, when, why in words, and the numbers behind the words."""
-
-    monitor: str
-    component: str
-    t: float
-    why: str
-    numbers: dict[str, float] = field(default_factory=dict)
-
-    def as_json(self) -> dict[str, object]:
-        return {"monitor": self.monitor, "component": self.component, "t": round(self.t, 4),
-                "why": self.why, "numbers": {k: round(v, 4) for k, v in self.numbers.items()}}
-
-
-def in_range(key: str, value: float, low: float = 0.0, high: float = math.inf) -> float:
-    """``value`` as a float if it is a number strictly between ``low`` and ``high``, else a
-    :class:`ConfigError` naming ``key``."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or not low < value < high:
-        bounds = f"above {low:g}" if high == math.inf else f"between {low:g} and {high:g}"
-        raise ConfigError(f"{key} must be a number {bounds}, got {value!r}")
-    return float(value)
 
 
 def parameter(default: float, low: float = 0.0, high: float = math.inf) -> Any:
@@ -143,3 +118,6 @@ class Monitor(ABC):
     @abstractmethod
     def _check(self, sample: Telemetry) -> Symptom | None:
         """Judge one good sample, later than every one before it since the last reset."""
+
+
+__all__ = ["DEFAULT_MAX_GAP", "TIME_RESOLUTION", "Monitor", "Symptom", "in_range", "parameter"]

@@ -9,10 +9,9 @@ hold a ``[supervisor]`` table (read by :class:`vigia.supervisor.SupervisorConfig
 
 from __future__ import annotations
 
-import tomllib
-from importlib import resources
 from pathlib import Path
 
+from vigia.core.config import DEFAULT_CONFIG, SECTIONS, read_config
 from vigia.errors import ConfigError, did_you_mean
 from vigia.monitors.base import Monitor
 from vigia.monitors.epm import MotionProgressMonitor
@@ -26,32 +25,6 @@ MONITOR_KINDS: dict[str, type[Monitor]] = {
     cls.kind: cls
     for cls in (ProgressMonitor, MotionProgressMonitor, LoopMonitor, SpinMonitor, Watchdog)
 }
-SECTIONS = ("monitors", "supervisor")
-DEFAULT_CONFIG = "monitors.toml"
-
-
-def read_config(path: str | Path | None = None) -> tuple[dict[str, object], str]:
-    """The parsed TOML file ``path`` (vigia's default config when ``None``) and its name."""
-    if path is None:
-        source = f"<vigia>/data/{DEFAULT_CONFIG}"
-        text = (resources.files("vigia") / "data" / DEFAULT_CONFIG).read_text("utf-8")
-    else:
-        source = str(path)
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as error:
-            raise ConfigError(f"{source}: cannot read the config: {error.strerror}") from None
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{source}: not valid TOML: {error}") from None
-    for key in table:
-        if key not in SECTIONS:
-            raise ConfigError(f"{source}: unknown section [{key}]{did_you_mean(key, SECTIONS)}; "
-                              f"known: {', '.join(SECTIONS)}")
-    return table, source
-
-
 def build_monitors(table: dict[str, object], source: str = "<config>") -> list[Monitor]:
     """The monitors of a parsed config's ``[monitors.*]`` tables, in file order."""
     section = table.get("monitors", {})
@@ -88,3 +61,7 @@ def build_monitors(table: dict[str, object], source: str = "<config>") -> list[M
 def load_monitors(path: str | Path | None = None) -> list[Monitor]:
     """The monitors configured in ``path`` (vigia's default config when ``None``)."""
     return build_monitors(*read_config(path))
+
+
+__all__ = ["DEFAULT_CONFIG", "MONITOR_KINDS", "SECTIONS", "build_monitors", "load_monitors",
+           "read_config"]

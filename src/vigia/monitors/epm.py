@@ -12,7 +12,7 @@ from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, parameter
 from vigia.monitors.geometry import distance_to_go
 
 if TYPE_CHECKING:
-    from vigia.supervisor.telemetry import Telemetry
+    from vigia.core.telemetry import Telemetry
 
 
 @dataclass(eq=False, kw_only=True)

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 from vigia.monitors.base import TIME_RESOLUTION, Monitor, Symptom, parameter
 
 if TYPE_CHECKING:
-    from vigia.supervisor.telemetry import Telemetry
+    from vigia.core.telemetry import Telemetry
 
 
 @dataclass(eq=False, kw_only=True)

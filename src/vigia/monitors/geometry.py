@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from vigia.supervisor.telemetry import Telemetry
+    from vigia.core.telemetry import Telemetry
 
 
 def compose(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float]:

@@ -11,7 +11,7 @@ import numpy as np
 from vigia.monitors.base import Monitor, Symptom, parameter
 
 if TYPE_CHECKING:
-    from vigia.supervisor.telemetry import Telemetry
+    from vigia.core.telemetry import Telemetry
 
 
 @dataclass(eq=False, kw_only=True)

@@ -10,7 +10,7 @@ from vigia.monitors.base import Monitor, Symptom, parameter
 from vigia.monitors.geometry import wrap_angle
 
 if TYPE_CHECKING:
-    from vigia.supervisor.telemetry import Telemetry
+    from vigia.core.telemetry import Telemetry
 
 
 @dataclass(eq=False, kw_only=True)

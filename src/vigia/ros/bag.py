@@ -33,15 +33,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from rosbags.rosbag2 import Reader
-from rosbags.rosbag2.errors import ReaderError
 from tqdm import tqdm
 
+from vigia.core.telemetry import Telemetry
 from vigia.errors import VigiaError, did_you_mean
+from vigia.extras import require
 from vigia.monitors.base import DEFAULT_MAX_GAP
 from vigia.monitors.geometry import compose
 from vigia.ros import messages as m
-from vigia.supervisor.telemetry import Telemetry
+
+Reader = require("ros", "rosbags.rosbag2").Reader
+ReaderError = require("ros", "rosbags.rosbag2.errors").ReaderError
 
 TimeSource = Literal["header", "log"]
 #: The topics vigia writes about its own run (read back to replay a recorded run exactly).

@@ -10,9 +10,12 @@ import math
 from typing import Any
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
-from vigia.supervisor.telemetry import Telemetry
+from vigia.core.telemetry import Telemetry
+from vigia.extras import require
+
+_typesys = require("ros", "rosbags.typesys")
+Stores, get_typestore = _typesys.Stores, _typesys.get_typestore
 
 #: The type store vigia reads and writes with: ROS 2 Humble's standard messages.
 TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)

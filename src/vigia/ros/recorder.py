@@ -20,12 +20,15 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from rosbags.rosbag2 import StoragePlugin, Writer
 
+from vigia.core.telemetry import Telemetry
+from vigia.extras import require
 from vigia.ros import messages as m
 from vigia.ros.bag import NAV2_TOPICS, VIGIA_END, VIGIA_RUN, VIGIA_STEP, BagError, Topics
-from vigia.supervisor.telemetry import Telemetry
 from vigia.supervisor.trace import StepRecord
+
+_rosbag2 = require("ros", "rosbags.rosbag2")
+StoragePlugin, Writer = _rosbag2.StoragePlugin, _rosbag2.Writer
 
 Storage = Literal["mcap", "sqlite3"]
 OK, WARN = 0, 1

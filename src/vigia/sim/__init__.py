@@ -1,8 +1,9 @@
 """The event simulator and the batched Monte-Carlo evaluation (the paper's Figure 3).
 
-:class:`Simulator` runs any POMDP with any :class:`~vigia.decision.base.Decisor` over many
-episodes at once, with common random numbers (:class:`CommonDraws`); :func:`evaluate` compares
-every strategy from the starts of :func:`standard_starts`.
+:class:`Simulator` runs any POMDP with any :class:`~vigia.decision.base.Decisor` (or an
+:class:`Oracle` such as OMNI, :class:`Omniscient`) over many episodes at once, with common random
+numbers (:class:`CommonDraws`); :func:`evaluate` compares every strategy from the starts of
+:func:`standard_starts`.
 """
 
 from vigia.sim.baselines import (
@@ -13,6 +14,7 @@ from vigia.sim.baselines import (
 )
 from vigia.sim.evaluation import Evaluation, Row, evaluate
 from vigia.sim.events import CommonDraws, RowSampler
+from vigia.sim.oracle import Omniscient, Oracle
 from vigia.sim.rewards import StepRewards
 from vigia.sim.simulator import Simulator, Start, horizon_for, standard_starts
 
@@ -21,6 +23,8 @@ __all__ = [
     "ConstantAction",
     "Evaluation",
     "ObservingDecisor",
+    "Omniscient",
+    "Oracle",
     "RoundRobinRecovery",
     "Row",
     "RowSampler",

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from vigia.decision.base import Decision, Decisor
+from vigia.decision.base import Decision, Decisor, ObservingDecisor
 from vigia.model import POMDP
 
 #: The robot's recoveries in the order a round-robin tries them, and when it gives up.
@@ -21,33 +21,19 @@ ROBOT_RECOVERIES = ("NP", "MA", "RL", "GO")
 NAV2_RETRIES = 6
 
 
-class ObservingDecisor(Decisor):
-    """A decisor that also reads each step's observations, not only the belief.
-
-    Baselines that react to raw symptoms (a round-robin of recoveries) are such; the simulator
-    calls :meth:`start_batch` before a batch of episodes and :meth:`observe_batch` after each
-    step.
-    """
-
-    def start_batch(self, size: int) -> None:
-        """Begin ``size`` episodes; called before their first decision."""
-
-    def observe_batch(self, actions: np.ndarray, observations: np.ndarray) -> None:
-        """Take note of the actions done and observations got in the last step."""
-
-
 class ConstantAction(Decisor):
     """Always the same action, whatever the belief."""
+
+    reads_belief = False
 
     def __init__(self, model: POMDP, action: str, name: str = "NOMINAL") -> None:
         self.name = name
         self.action = model.action_index(action)
 
-    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+    def decide(self, belief: np.ndarray) -> Decision:
         return Decision(self.action, self.name, "always the same action")
 
-    def decide_batch(self, beliefs: np.ndarray,
-                     true_states: np.ndarray | None = None) -> np.ndarray:
+    def decide_batch(self, beliefs: np.ndarray) -> np.ndarray:
         return np.full(len(beliefs), self.action, dtype=np.int64)
 
 
@@ -60,6 +46,7 @@ class RoundRobinRecovery(ObservingDecisor):
     """
 
     name = "ROUND-ROBIN"
+    reads_belief = False
 
     def __init__(self, model: POMDP, *, nominal: str, recoveries: Sequence[str], give_up: str,
                  quiet: str, tries: int = NAV2_RETRIES) -> None:
@@ -75,16 +62,12 @@ class RoundRobinRecovery(ObservingDecisor):
         self._failures = np.zeros(size, dtype=np.int64)
         self._cycle = np.zeros(size, dtype=np.int64)
 
-    def reset(self) -> None:
-        self.start_batch(len(self._symptom))
-
-    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+    def decide(self, belief: np.ndarray) -> Decision:
         action = int(self.decide_batch(belief[None])[0])
         reason = "a symptom after following the path" if self._symptom[0] else "no symptom"
         return Decision(action, self.name, reason)
 
-    def decide_batch(self, beliefs: np.ndarray,
-                     true_states: np.ndarray | None = None) -> np.ndarray:
+    def decide_batch(self, beliefs: np.ndarray) -> np.ndarray:
         recover = self._symptom
         give_up = recover & (self._failures >= self.tries)
         action = np.where(recover, self.recoveries[self._cycle % self.recoveries.size],
@@ -116,3 +99,7 @@ def robot_baselines(model: POMDP) -> tuple[list[Decisor], list[str]]:
     return [ConstantAction(model, "FP"),
             RoundRobinRecovery(model, nominal="FP", recoveries=ROBOT_RECOVERIES, give_up="GU",
                                quiet="none")], []
+
+
+__all__ = ["NAV2_RETRIES", "ROBOT_RECOVERIES", "ConstantAction", "ObservingDecisor",
+           "RoundRobinRecovery", "robot_baselines"]

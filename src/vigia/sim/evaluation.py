@@ -17,13 +17,14 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from tqdm import tqdm
 
+from vigia.core.alpha import AlphaVectors
 from vigia.decision import STRATEGIES, make_decisor
-from vigia.decision.alpha import AlphaVectors
 from vigia.decision.base import Decisor
 from vigia.errors import ConfigError, UnknownNameError
 from vigia.model import POMDP
 from vigia.sim.baselines import robot_baselines
 from vigia.sim.events import CommonDraws
+from vigia.sim.oracle import Omniscient, Oracle
 from vigia.sim.simulator import START_NAMES, TAIL_TOLERANCE, Simulator, standard_starts
 from vigia.solvers.mdp import value_iteration
 from vigia.solvers.pointbased import Bounds, solve
@@ -131,10 +132,10 @@ def evaluate(
 ) -> Evaluation:
     """Simulate every strategy (or those named) from each start on ``episodes`` episodes.
 
-    Strategies: the decisors of :data:`vigia.decision.STRATEGIES` (``POLICY`` acts by the
-    alpha vectors ``policy``, or where none are given by the point-based policy solved here for
-    ``policy_seconds``) and, on the robot model, the baselines ``NOMINAL`` (always FP) and
-    ``ROUND-ROBIN`` (Nav2-style recoveries).
+    Strategies: the oracle ``OMNI``, the decisors of :data:`vigia.decision.STRATEGIES`
+    (``POLICY`` acts by the alpha vectors ``policy``, or where none are given by the point-based
+    policy solved here for ``policy_seconds``) and, on the robot model, the baselines
+    ``NOMINAL`` (always FP) and ``ROUND-ROBIN`` (Nav2-style recoveries).
     """
     began = time.perf_counter()
     if sweep_episodes < 1:
@@ -144,7 +145,7 @@ def evaluate(
     all_starts = standard_starts(model)
     _check_names("start", starts, list(all_starts))
     baselines, notes = robot_baselines(model)
-    known = [*STRATEGIES, *(b.name for b in baselines)]
+    known = [Omniscient.name, *STRATEGIES, *(b.name for b in baselines)]
     chosen = list(known if strategies is None else strategies)
     _check_names("strategy", chosen, known)
     if not chosen or not starts:
@@ -160,16 +161,18 @@ def evaluate(
     bar = tqdm(total=steps, unit="step", unit_scale=True, file=sys.stderr, disable=not progress,
                desc="evaluate", mininterval=0.5)
     solved: dict[str, float] = {}
-    fixed: dict[str, Decisor] = {b.name: b for b in baselines}
+    fixed: dict[str, Decisor | Oracle] = {b.name: b for b in baselines}
     for name in chosen:
-        if name == "POLICY":
+        if name == Omniscient.name:
+            fixed[name] = Omniscient(model, mdp)
+        elif name == "POLICY":
             if policy is None:
                 policy, solved = _solve_policy(model, policy_seconds, seed, bar)
             fixed[name] = make_decisor(name, model, mdp=mdp, alpha=policy)
         elif name not in dual and name not in fixed:
             fixed[name] = make_decisor(name, model, mdp=mdp)
 
-    def decisor(name: str, K: float | None) -> Decisor:
+    def decisor(name: str, K: float | None) -> Decisor | Oracle:
         return fixed[name] if K is None else make_decisor(name, model, mdp=mdp, threshold=K)
 
     results: list[Row] = []

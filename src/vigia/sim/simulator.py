@@ -1,7 +1,8 @@
 """The event simulator: any POMDP, any decisor, many episodes at once.
 
 Each step of a batch of episodes follows the model itself: the decisor picks actions from the
-beliefs (:meth:`Decisor.decide_batch`), the next states are drawn from ``T``, the observations
+beliefs (:meth:`Decisor.decide_batch`; an :class:`~vigia.sim.oracle.Oracle` such as OMNI from the
+true states), the next states are drawn from ``T``, the observations
 from ``O``, the rewards are the model's exact ``R(a, s, s', z)``, and the beliefs are updated
 exactly (:meth:`BeliefUpdater.update_batch`). Draws come from :class:`CommonDraws`, so every
 decisor meets the same events. Episodes run for a horizon after which the discounted rest can
@@ -18,12 +19,11 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from vigia.belief import BeliefUpdater
-from vigia.decision.base import Decisor
-from vigia.decision.comdp import Omniscient
+from vigia.decision.base import Decisor, ObservingDecisor
 from vigia.errors import ConfigError
 from vigia.model import POMDP, ROW_TOLERANCE
-from vigia.sim.baselines import ConstantAction, ObservingDecisor, RoundRobinRecovery
 from vigia.sim.events import BLOCK, CommonDraws, RowSampler
+from vigia.sim.oracle import Oracle
 from vigia.sim.rewards import StepRewards
 
 #: Default bound on the discounted rest of an episode beyond the horizon.
@@ -34,8 +34,6 @@ MAX_HORIZON = 20_000
 BELIEF_BUDGET = 1 << 22
 #: The paper's two starting situations, the default of an evaluation.
 START_NAMES = ("nominal", "random")
-#: Decisors that never read the belief: no beliefs are kept for them.
-BLIND = (Omniscient, ConstantAction, RoundRobinRecovery)
 
 
 @dataclass(frozen=True)
@@ -106,9 +104,12 @@ class Simulator:
         self._observations = RowSampler(model.O)
         self._chunk_blocks = max(1, BELIEF_BUDGET // (BLOCK * model.num_states))
 
-    def run(self, decisor: Decisor, start: Start, draws: CommonDraws,
+    def run(self, decisor: Decisor | Oracle, start: Start, draws: CommonDraws,
             progress: Callable[[int], object] | None = None) -> np.ndarray:
         """The discounted return of each of ``draws.episodes`` episodes, shape ``(episodes,)``.
+
+        A decisor that keeps a history must be an :class:`ObservingDecisor` (its memory is kept
+        per episode); one that overrides only :meth:`Decisor.observe` is refused.
 
         ``progress(n)`` is called after each simulated step with the episodes it advanced.
         BLAS runs single-threaded meanwhile: a step's products are many and small, and more
@@ -116,6 +117,11 @@ class Simulator:
         machine).
         """
         self._check_start(start)
+        if (not isinstance(decisor, Oracle | ObservingDecisor)
+                and type(decisor).observe is not Decisor.observe):
+            raise ConfigError(f"decisor {decisor.name} keeps a history through observe(), "
+                              "which one object cannot keep for many episodes at once: make "
+                              "it an ObservingDecisor (start_batch, observe_batch)")
         blocks = list(range(draws.num_blocks))
         with threadpool_limits(limits=1, user_api="blas"):
             parts = [self._run_chunk(decisor, start, draws, blocks[i:i + self._chunk_blocks],
@@ -140,7 +146,7 @@ class Simulator:
             raise ConfigError(f"start {start.name!r}: its {what} has {found}; it must be a "
                               f"distribution over the {S} states of {self.model.source}")
 
-    def _run_chunk(self, decisor: Decisor, start: Start, draws: CommonDraws,
+    def _run_chunk(self, decisor: Decisor | Oracle, start: Start, draws: CommonDraws,
                    blocks: list[int], progress: Callable[[int], object] | None) -> np.ndarray:
         model = self.model
         S, A, Z = model.num_states, model.num_actions, model.num_observations
@@ -152,18 +158,22 @@ class Simulator:
         # i's. Each belief is updated once per step, however many episodes share it.
         beliefs = start.belief[None, :].copy()
         history = np.zeros(n, dtype=np.int64)
-        blind = isinstance(decisor, BLIND)
-        decisor.reset()
+        oracle = isinstance(decisor, Oracle)
+        blind = oracle or not decisor.reads_belief
         observing = isinstance(decisor, ObservingDecisor)
+        if not oracle:
+            decisor.reset()
         if observing:
             decisor.start_batch(n)
         returns = np.zeros(n)
         weight = 1.0
         for step in range(self.horizon):
-            if blind:
-                action = decisor.decide_batch(np.broadcast_to(start.belief, (n, S)), state)
+            if oracle:
+                action = decisor.act_batch(state)
+            elif blind:
+                action = decisor.decide_batch(np.broadcast_to(start.belief, (n, S)))
             elif observing:  # its memory is per episode: one belief row per episode
-                action = decisor.decide_batch(beliefs[history], state)
+                action = decisor.decide_batch(beliefs[history])
             else:
                 action = decisor.decide_batch(beliefs)[history]
             action = np.asarray(action, dtype=np.int64)

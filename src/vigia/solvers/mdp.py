@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from vigia.decision.base import first_best
+from vigia.core.decision import first_best
 from vigia.errors import VigiaError
 from vigia.model import POMDP
 

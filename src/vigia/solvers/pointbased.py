@@ -25,7 +25,7 @@ import scipy.sparse as sp
 from numba import njit
 from threadpoolctl import threadpool_limits
 
-from vigia.decision.alpha import AlphaVectors
+from vigia.core.alpha import AlphaVectors
 from vigia.errors import ConfigError, ModelError, UnknownNameError
 from vigia.model.pomdp import POMDP
 from vigia.solvers.mdp import value_iteration

@@ -14,8 +14,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol
 
+from vigia.core.telemetry import ActionOutcome, Telemetry
 from vigia.errors import VigiaError
-from vigia.supervisor.telemetry import ActionOutcome, Telemetry
 
 
 class AdapterError(VigiaError):

@@ -8,9 +8,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import MappingProxyType
 
+from vigia.core.config import in_range, read_config
 from vigia.errors import ConfigError, did_you_mean
-from vigia.monitors.base import in_range
-from vigia.monitors.config import read_config
 
 #: Time limits of the recovery actions in seconds (vigia's defaults: a few times what each takes
 #: on the bench; SH waits for a person).

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 
+from vigia.core.telemetry import ActionOutcome, Telemetry
 from vigia.errors import ConfigError
 from vigia.monitors.base import TIME_RESOLUTION
 from vigia.supervisor.clock import Clock
-from vigia.supervisor.telemetry import ActionOutcome, Telemetry
 
 #: ``f(t, action)``: the samples at time ``t`` while ``action`` runs (``None`` or a list).
 TelemetryScript = Callable[[float, str], Telemetry | Sequence[Telemetry] | None]

@@ -17,23 +17,29 @@ impossible keeps the predicted belief; an adapter that raises stops the run with
 from __future__ import annotations
 
 import enum
-import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from vigia.belief import BeliefUpdater, ImpossibleObservationWarning
-from vigia.decision import Decision, Decisor, make_decisor
+from vigia.belief import BeliefUpdater
+from vigia.core.symptoms import Symptom
+from vigia.core.telemetry import ActionOutcome, Telemetry
+from vigia.decision import Decision, Decisor, solved_decisor
 from vigia.errors import ConfigError
 from vigia.model import POMDP
-from vigia.model.joint import component_marginals, observation_components, observation_index
-from vigia.monitors import Monitor, Symptom, load_monitors
+from vigia.model.joint import (
+    component_marginals,
+    observation_components,
+    observation_index,
+    top_states,
+)
+from vigia.monitors import Monitor, load_monitors
 from vigia.supervisor.adapter import Adapter
 from vigia.supervisor.clock import Clock
 from vigia.supervisor.config import SupervisorConfig
-from vigia.supervisor.telemetry import ActionOutcome, Telemetry
+from vigia.supervisor.step import step as supervision_step
 from vigia.supervisor.trace import Sink, StepRecord
 
 #: The nominal action, the only one during which monitors run (Table 4 of the paper).
@@ -121,12 +127,12 @@ class Supervisor:
         self.model, self.adapter, self.clock = model, adapter, clock
         self.config = config or SupervisorConfig()
         self.monitors = list(load_monitors() if monitors is None else monitors)
-        self.decisor = decisor or make_decisor(self.config.decisor, model,
-                                               threshold=self.config.threshold)
+        self.decisor = decisor or solved_decisor(self.config.decisor, model,
+                                                 threshold=self.config.threshold)
         self.sinks = list(sinks)
         #: Sinks that raised during the current run, reported in the events and the summary.
         self.sink_errors: list[str] = []
-        self.updater = BeliefUpdater(model, on_impossible="predict")
+        self.updater = BeliefUpdater(model)
         if FOLLOW_PATH not in model.actions:
             raise ConfigError(f"{model.source}: the supervisor needs a Follow Path action "
                               f"{FOLLOW_PATH!r}; the model's actions are {model.actions}")
@@ -257,18 +263,17 @@ class Supervisor:
         events.extend(self.sink_errors[self._reported_sink_errors:])
         self._reported_sink_errors = len(self.sink_errors)
         fired = {s.component for s in step.symptoms.values()} | set(outcome.components)
+        a = model.action_index(step.action)
         if step.action == FOLLOW_PATH and not step.usable and not fired:
             events.append("no usable telemetry in this step: the belief is only predicted")
-            belief, observation = self.updater.predict(belief, step.action), "unobserved"
+            z = None
         else:
             z = observation_index(model, fired)
-            observation = model.observations[z]
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always", ImpossibleObservationWarning)
-                belief = self.updater.update(belief, step.action, z)
-            events.extend(str(w.message) for w in caught
-                          if issubclass(w.category, ImpossibleObservationWarning))
-        decision = self.decisor.decide(belief)
+        done = supervision_step(self.updater, self.decisor, belief, a, z)
+        if done.impossible is not None:
+            events.append(f"{done.impossible}; keeping the predicted belief")
+        belief, decision = done.belief, done.decision
+        observation = "unobserved" if z is None else model.observations[z]
         record = StepRecord(
             index=step.index, t_start=step.t_start, t_end=t, action=step.action,
             ended_by=ended_by, outcome=frozenset(outcome.components),
@@ -282,8 +287,7 @@ class Supervisor:
     # -- helpers ---------------------------------------------------------------------------
 
     def _top(self, belief: np.ndarray) -> tuple[tuple[str, float], ...]:
-        order = np.argsort(-belief, kind="stable")[: self.config.top_states]
-        return tuple((self.model.states[i], float(belief[i])) for i in order)
+        return top_states(self.model, belief, self.config.top_states)
 
     def _header(self, seed: int | None, t0: float, belief: np.ndarray, decision: Decision
                 ) -> dict[str, object]:

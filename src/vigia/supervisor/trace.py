@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TextIO
 
+from vigia.core.telemetry import Telemetry
 from vigia.errors import ParseError
-from vigia.supervisor.telemetry import Telemetry
 
 if TYPE_CHECKING:
-    from vigia.monitors.base import Symptom
+    from vigia.core.symptoms import Symptom
 
 
 @dataclass(frozen=True, eq=False)
