@@ -7,8 +7,8 @@ import pytest
 
 from vigia.belief import BeliefUpdater
 from vigia.belief.factored import FactoredFilter, observation_values
-from vigia.decision import make_decisor
-from vigia.decision.alpha import AlphaVectors
+from vigia.core.alpha import AlphaVectors
+from vigia.decision import solved_decisor
 from vigia.decision.factored import make_factored_decisor
 from vigia.errors import ConfigError, UnknownNameError
 from vigia.model.generated import generated_model
@@ -34,7 +34,7 @@ def test_exact_factored_decisions_equal_flat(name):
     flat_model = robot_model()
     rng = np.random.default_rng(5)
     alpha = AlphaVectors(rng.integers(7, size=9), rng.normal(size=(9, 128)))
-    flat = make_decisor(name, flat_model, alpha=alpha if name == "POLICY" else None)
+    flat = solved_decisor(name, flat_model, alpha=alpha if name == "POLICY" else None)
     factored = None
     for f, b, fb in _beliefs():
         factored = factored or make_factored_decisor(name, f, alpha=alpha)

@@ -30,7 +30,7 @@ from vigia.solvers.factored import VALUE_LIMIT, factored_comdp
 from vigia.solvers.mdp import MDPSolution
 
 if TYPE_CHECKING:
-    from vigia.decision.alpha import AlphaVectors
+    from vigia.core.alpha import AlphaVectors
 
 #: The strategies :func:`make_factored_decisor` builds.
 FACTORED_STRATEGIES = ("MLS", "QMDP", "POLICY")
@@ -83,8 +83,7 @@ class FactoredMLS(Decisor):
         sub = _flat_index(tuple(sizes[k] for k in key), tuple(values[k] for k in key))
         return int(solution.policy[sub]), f"COMDP of the sub-model over {len(key)} components"
 
-    def decide(self, belief: FactoredBelief, true_state: int | None = None  # type: ignore[override]
-               ) -> Decision:
+    def decide(self, belief: FactoredBelief) -> Decision:  # type: ignore[override]
         p, values = belief.best(1)[0]
         a, source = self.policy(values)
         state = self.filter.state_name(values)
@@ -112,8 +111,7 @@ class FactoredScore(Decisor):
         self.tensors = weights.reshape(weights.shape[0], *filter.sizes, order="F")
         self.actions = actions
 
-    def decide(self, belief: FactoredBelief, true_state: int | None = None  # type: ignore[override]
-               ) -> Decision:
+    def decide(self, belief: FactoredBelief) -> Decision:  # type: ignore[override]
         scores = expectation(belief, self.tensors)
         best = int(first_best(scores))
         a = int(self.actions[best])
@@ -128,7 +126,7 @@ def make_factored_decisor(name: str, filter: FactoredFilter, *, alpha: AlphaVect
                           limit: int = VALUE_LIMIT) -> Decisor:
     """The decisor ``name`` (:data:`FACTORED_STRATEGIES`) on ``filter``'s beliefs, or MLS with
     the fallback named in its reasons where ``name``'s values do not fit; POLICY takes
-    :class:`~vigia.decision.alpha.AlphaVectors` of the compiled model as ``alpha``."""
+    :class:`~vigia.core.alpha.AlphaVectors` of the compiled model as ``alpha``."""
     if name not in FACTORED_STRATEGIES:
         raise UnknownNameError("strategy on a factored belief", name, FACTORED_STRATEGIES)
     states = filter.model.num_states
