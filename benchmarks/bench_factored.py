@@ -139,18 +139,35 @@ def measure(n: int, steps: int, seed: int) -> dict[str, object]:
 
 
 def supervisor_steps(n: int, scenario: str, seed: int) -> dict[str, object]:
-    """The bench run of ``scenario`` supervised with the generated model ``n``: the CPU and
-    wall time of each step (the belief update, the decision, the record)."""
+    """The bench run of ``scenario`` supervised with the generated model ``n``, then its steps
+    again through the supervisor's step function with a fresh engine and decisor: the CPU and
+    wall time of each (the belief update, the decision, the record's marginals and top
+    states; the monitors run per tick, apart)."""
     from vigia.bench.runner import run_scenario
     from vigia.bench.scenario import load_scenario
+    from vigia.supervisor.step import step
 
     model = generated_model(n)
     run = run_scenario(load_scenario(scenario), model, seed=seed)
-    cpu = [s.cost.cpu for s in run.result.steps if s.cost is not None]
-    wall = [s.cost.wall for s in run.result.steps if s.cost is not None]
+    engine = FactoredFilter(model)
+    decisor = make_factored_decisor("MLS", engine)
+    belief = engine.start()
+    cpu, wall = [], []
+    for record in run.result.steps:
+        fired = () if record.observation == "none" else record.observation.split("_")
+        z = None if record.observation == "unobserved" else engine.observation(fired)
+        a = model.actions.index(record.action)
+        c0, w0 = time.process_time(), time.perf_counter()
+        done = step(engine, decisor, belief, a, z)  # type: ignore[arg-type]
+        engine.marginals(done.belief)
+        engine.top(done.belief, 3)
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
+        assert model.actions[done.decision.action] == record.next_action
+        belief = done.belief
     return {"n": n, "scenario": scenario, "steps": len(run.result.steps),
-            "ending": run.ending, "cpu": cpu, "wall": wall,
-            "belief": run.result.belief_method}
+            "ending": run.ending, "recoveries": " ".join(run.recoveries) or "-", "cpu": cpu,
+            "wall": wall, "belief": engine.describe()}
 
 
 def _ms(seconds: float) -> str:
@@ -237,17 +254,18 @@ def main() -> int:
         print(f"n = {n} ...", file=sys.stderr)
         rows.append(measure(n, args.steps, args.seed))
     text = table(rows)
-    sup = supervisor_steps(32, "nominal", args.seed)
+    sup = supervisor_steps(32, "blocked-corridor", args.seed)
     cpu, wall = np.array(sup["cpu"]), np.array(sup["wall"])
     text += (
-        "\n\n| supervisor step, n = 32, bench `nominal` | median | 95th percentile | max |\n"
+        "\n\n| supervisor step, n = 32, bench `blocked-corridor` | median | 95th percentile | max |\n"
         "|---|---|---|---|\n"
         f"| CPU (ms) | {_ms(np.median(cpu))} | {_ms(np.percentile(cpu, 95))} | {_ms(cpu.max())} |\n"
         f"| wall (ms) | {_ms(np.median(wall))} | {_ms(np.percentile(wall, 95))} | "
         f"{_ms(wall.max())} |")
     load = os.getloadavg()
     footer = (f"\n\n{args.steps} steps per model, seed {args.seed}; the supervisor's run: "
-              f"{sup['steps']} steps, ending {sup['ending']}, belief {sup['belief']}. Times are "
+              f"{sup['steps']} steps, recoveries {sup['recoveries']}, ending {sup['ending']}; "
+              f"{sup['belief']}. Times are "
               f"CPU medians on a shared machine (load average {load[0]:.1f} over "
               f"{os.cpu_count()} cores), memory as kept (the flat T and O, or the belief and "
               "the local tables) with the peak of one update.")

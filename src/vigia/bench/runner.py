@@ -13,6 +13,7 @@ from vigia.bench.scenario import Scenario
 from vigia.bench.world import BenchWorld
 from vigia.decision import Decisor
 from vigia.model import POMDP
+from vigia.model.factored import FactoredModel
 from vigia.monitors import build_monitors
 from vigia.supervisor import AdapterError, SimulatedClock, Sink, StopReason
 from vigia.supervisor.config import SupervisorConfig
@@ -70,7 +71,7 @@ class BenchRun:
         }
 
 
-def run_scenario(scenario: Scenario, model: POMDP, *, seed: int | None = 0,
+def run_scenario(scenario: Scenario, model: POMDP | FactoredModel, *, seed: int | None = 0,
                  decisor: Decisor | None = None, sinks: Iterable[Sink] = ()) -> BenchRun:
     """Supervise ``scenario`` with ``model`` and the scenario's monitors and settings; the
     bench failing (an action it does not have, a simulator error) raises :class:`AdapterError`."""

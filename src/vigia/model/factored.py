@@ -399,21 +399,18 @@ def _reward_rules(tables: Sequence[np.ndarray]) -> RewardRules:
     """
     rows: list[tuple[int, int, int, int, float]] = []
     for a, R in enumerate(tables):
-        common = _mode(R.ravel())
+        values = np.unique(R)  # sorted: ties of the mode go to the smallest value
+        counts = np.stack([(R == v).sum(axis=1) for v in values], axis=1)  # (S, values)
+        common = float(values[np.argmax(counts.sum(axis=0))])
+        bases = values[np.argmax(counts, axis=1)]
         if common != 0.0:
             rows.append((a, WILDCARD, WILDCARD, WILDCARD, common))
-        for s, row in enumerate(R):
-            base = _mode(row)
+        for s, (row, base) in enumerate(zip(R, bases, strict=True)):
             if base != common:
-                rows.append((a, s, WILDCARD, WILDCARD, base))
+                rows.append((a, s, WILDCARD, WILDCARD, float(base)))
             for s2 in np.flatnonzero(row != base):
                 rows.append((a, s, int(s2), WILDCARD, float(row[s2])))
     return RewardRules.from_rows(rows)
-
-
-def _mode(values: np.ndarray) -> float:
-    unique, counts = np.unique(values, return_counts=True)
-    return float(unique[np.argmax(counts)])
 
 
 def distribution_problem(p: np.ndarray) -> str | None:

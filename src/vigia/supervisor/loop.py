@@ -21,20 +21,15 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from vigia.belief import BeliefUpdater
+from vigia.belief.engine import engine_for
+from vigia.belief.factored import FactoredFilter
 from vigia.core.symptoms import Symptom
 from vigia.core.telemetry import ActionOutcome, Telemetry
 from vigia.decision import Decision, Decisor, solved_decisor
+from vigia.decision.factored import FACTORED_STRATEGIES, make_factored_decisor
 from vigia.errors import ConfigError
 from vigia.model import POMDP
-from vigia.model.joint import (
-    component_marginals,
-    observation_components,
-    observation_index,
-    top_states,
-)
+from vigia.model.factored import FactoredModel
 from vigia.monitors import Monitor, load_monitors
 from vigia.supervisor.adapter import Adapter
 from vigia.supervisor.clock import Clock
@@ -63,7 +58,8 @@ class RunResult:
     reason: StopReason
     message: str
     steps: tuple[StepRecord, ...]
-    belief: np.ndarray
+    #: The flat belief ``(S,)``, or a :class:`~vigia.belief.factored.FactoredBelief`.
+    belief: Any
     t_start: float
     t_end: float
     #: Samples each monitor ignored, by kind (``nan``, ``duplicate``, ``out_of_order``, ``gap``).
@@ -115,7 +111,7 @@ class Supervisor:
 
     def __init__(
         self,
-        model: POMDP,
+        model: POMDP | FactoredModel,
         adapter: Adapter,
         *,
         clock: Clock,
@@ -127,17 +123,23 @@ class Supervisor:
         self.model, self.adapter, self.clock = model, adapter, clock
         self.config = config or SupervisorConfig()
         self.monitors = list(load_monitors() if monitors is None else monitors)
-        self.decisor = decisor or solved_decisor(self.config.decisor, model,
+        #: The belief engine: flat for a compiled model, factored (exact or Boyen-Koller
+        #: projected, see docs/factored.md) for a :class:`FactoredModel`.
+        self.updater = engine_for(model)
+        if decisor is None and isinstance(self.updater, FactoredFilter):
+            if self.config.threshold is not None:
+                raise ConfigError(f"{model.source}: a factored belief has no dual-mode "
+                                  f"decisors; choose one of {', '.join(FACTORED_STRATEGIES)}")
+            decisor = make_factored_decisor(self.config.decisor, self.updater)
+        self.decisor = decisor or solved_decisor(self.config.decisor, model,  # type: ignore[arg-type]
                                                  threshold=self.config.threshold)
         self.sinks = list(sinks)
         #: Sinks that raised during the current run, reported in the events and the summary.
         self.sink_errors: list[str] = []
-        self.updater = BeliefUpdater(model)
         if FOLLOW_PATH not in model.actions:
             raise ConfigError(f"{model.source}: the supervisor needs a Follow Path action "
                               f"{FOLLOW_PATH!r}; the model's actions are {model.actions}")
-        observable = {c for z in range(model.num_observations)
-                      for c in observation_components(model, z)}
+        observable = self.updater.observable()
         for m in self.monitors:
             if m.component not in observable:
                 raise ConfigError(f"monitor {m.name} reports {m.component!r}, which is no "
@@ -151,7 +153,7 @@ class Supervisor:
         adapter fails; every sink gets the header, each step and the summary."""
         cfg, model = self.config, self.model
         steps: list[StepRecord] = []
-        belief = np.asarray(model.start, dtype=np.float64).copy()
+        belief = self.updater.start()
         active = list(self.monitors)
         reason, message = StopReason.ERROR, ""
         t0 = self.clock.now()
@@ -258,28 +260,28 @@ class Supervisor:
                     step.symptoms[m.name] = symptom
 
     def _close(self, step: _Step, t: float, ended_by: str, outcome: ActionOutcome,
-               belief: np.ndarray) -> tuple[np.ndarray, Decision, StepRecord]:
+               belief: Any) -> tuple[Any, Decision, StepRecord]:
         model, events = self.model, step.events
         events.extend(self.sink_errors[self._reported_sink_errors:])
         self._reported_sink_errors = len(self.sink_errors)
         fired = {s.component for s in step.symptoms.values()} | set(outcome.components)
-        a = model.action_index(step.action)
+        a = model.actions.index(step.action)
         if step.action == FOLLOW_PATH and not step.usable and not fired:
             events.append("no usable telemetry in this step: the belief is only predicted")
             z = None
         else:
-            z = observation_index(model, fired)
+            z = self.updater.observation(fired)
         done = supervision_step(self.updater, self.decisor, belief, a, z)
         if done.impossible is not None:
             events.append(f"{done.impossible}; keeping the predicted belief")
         belief, decision = done.belief, done.decision
-        observation = "unobserved" if z is None else model.observations[z]
+        observation = "unobserved" if z is None else self.updater.observation_name(z)
         record = StepRecord(
             index=step.index, t_start=step.t_start, t_end=t, action=step.action,
             ended_by=ended_by, outcome=frozenset(outcome.components),
             outcome_note=outcome.note, symptoms=tuple(step.symptoms.values()),
             observation=observation, top_states=self._top(belief),
-            marginals=component_marginals(model, belief),
+            marginals=self.updater.marginals(belief),
             next_action=model.actions[decision.action], reason=decision.reason,
             events=tuple(events), samples=tuple(step.samples),
             truth=self._adapter("truth") if hasattr(self.adapter, "truth") else None)
@@ -287,10 +289,10 @@ class Supervisor:
 
     # -- helpers ---------------------------------------------------------------------------
 
-    def _top(self, belief: np.ndarray) -> tuple[tuple[str, float], ...]:
-        return top_states(self.model, belief, self.config.top_states)
+    def _top(self, belief: Any) -> tuple[tuple[str, float], ...]:
+        return self.updater.top(belief, self.config.top_states)
 
-    def _header(self, seed: int | None, t0: float, belief: np.ndarray, decision: Decision
+    def _header(self, seed: int | None, t0: float, belief: Any, decision: Decision
                 ) -> dict[str, object]:
         return {
             "model": self.model.source,
@@ -301,8 +303,8 @@ class Supervisor:
             "seed": seed,
             "t_start": t0,  # exact: a replay ticks from it
             "top_states": [[n, round(p, 6)] for n, p in self._top(belief)],
-            "marginals": {k: round(p, 6) for k, p in component_marginals(self.model,
-                                                                         belief).items()},
+            "marginals": {k: round(p, 6) for k, p in self.updater.marginals(belief).items()},
+            "belief": self.updater.describe(),
             "first_action": self.model.actions[decision.action],
             "reason": decision.reason,
         }
