@@ -7,8 +7,8 @@ For each model of the generated family (vigia.model.generated, n = 7 ... 64 comp
 of ``--steps`` supervision steps: the true state moves by the model's local laws (a simulator
 that never builds the joint), actions are MLS's on the projected belief, observations are drawn
 given the true state. The flat updater (while the model compiles), the exact factored filter
-(while the joint has at most 2^20 states, past the automatic limit of 2^16) and the projected one follow the same actions and
-observations. Times are CPU seconds per call (median over the run; ``time.process_time``);
+(while the joint has at most 2^20 states, past the automatic limit of 2^16) and the projected
+one follow the same actions and observations. Times are CPU seconds per call (median over the run; ``time.process_time``);
 memory is what the inference keeps (the flat T and O, or the belief and the local tables) and
 the peak an update allocates (tracemalloc). The error is the largest difference of a component's
 marginal, projected against exact, over the run (max and mean). A second table times the
@@ -257,7 +257,8 @@ def main() -> int:
     sup = supervisor_steps(32, "blocked-corridor", args.seed)
     cpu, wall = np.array(sup["cpu"]), np.array(sup["wall"])
     text += (
-        "\n\n| supervisor step, n = 32, bench `blocked-corridor` | median | 95th percentile | max |\n"
+        "\n\n| supervisor step, n = 32, bench `blocked-corridor` | median | 95th percentile "
+        "| max |\n"
         "|---|---|---|---|\n"
         f"| CPU (ms) | {_ms(np.median(cpu))} | {_ms(np.percentile(cpu, 95))} | {_ms(cpu.max())} |\n"
         f"| wall (ms) | {_ms(np.median(wall))} | {_ms(np.percentile(wall, 95))} | "

@@ -400,7 +400,7 @@ def _reward_rules(tables: Sequence[np.ndarray]) -> RewardRules:
     rows: list[tuple[int, int, int, int, float]] = []
     for a, R in enumerate(tables):
         values = np.unique(R)  # sorted: ties of the mode go to the smallest value
-        counts = np.stack([(R == v).sum(axis=1) for v in values], axis=1)  # (S, values)
+        counts = np.stack([np.equal(R, v).sum(axis=1) for v in values], axis=1)  # (S, values)
         common = float(values[np.argmax(counts.sum(axis=0))])
         bases = values[np.argmax(counts, axis=1)]
         if common != 0.0:
