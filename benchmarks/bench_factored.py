@@ -8,13 +8,13 @@ of ``--steps`` supervision steps: the true state moves by the model's local laws
 that never builds the joint), actions are MLS's on the projected belief, observations are drawn
 given the true state. The flat updater (while the model compiles), the exact factored filter
 (while the joint has at most 2^20 states, past the automatic limit of 2^16) and the projected
-one follow the same actions and observations. Times are CPU seconds per call (median over
-the run; ``time.process_time``); memory is what the inference keeps (the flat T and O, or the belief and the local tables) and
-the peak an update allocates (tracemalloc). The error is the largest difference of a component's
-marginal, projected against exact, over the run (max and mean). A second table times the
-supervisor's step (update, decision, the record's marginals and top states) on the bench at
-n = 32. Both tables are printed and written into ``--doc`` between the ``factored:begin`` /
-``factored:end`` markers; the figure plots the first against n.
+one follow the same actions and observations. Times are CPU seconds per call (median over the
+run; ``time.process_time``); memory is what the inference keeps (the flat T and O, or the
+belief and the local tables) and the peak one update allocates (tracemalloc). The error is the
+largest difference of a component's marginal, projected against exact (max over the run and
+mean). A second table times the supervisor's step (update, decision, the record's marginals and
+top states) on the bench at n = 32, wall and CPU. Both tables are printed and written into
+``--doc`` between the ``factored:begin`` / ``factored:end`` markers; the figure plots the first.
 """
 
 from __future__ import annotations
