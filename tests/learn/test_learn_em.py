@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from vigia.decision import make_decisor
+from vigia.decision import solved_decisor
 from vigia.formats.factored import parse_factored
 from vigia.learn import LearnError, fit, fitted_text, from_trajectories
 from vigia.learn.data import from_records
@@ -60,7 +60,7 @@ def robot():
 def simulated(robot):
     flat = robot.compile()
     rng = np.random.default_rng(7)
-    return sample_trajectories(flat, make_decisor("MLS", flat), 20, 60, rng, explore=0.3)
+    return sample_trajectories(flat, solved_decisor("MLS", flat), 20, 60, rng, explore=0.3)
 
 
 def test_compiled_kernel_equals_plain_numpy_with_labels_and_gaps(robot, simulated):
@@ -90,7 +90,7 @@ def test_compiled_kernel_equals_plain_numpy_with_labels_and_gaps(robot, simulate
 def test_log_likelihood_never_decreases_over_iterations(robot, simulated, strength):
     truth = scaled(robot, np.random.default_rng(3))
     flat = truth.compile()
-    data = sample_trajectories(flat, make_decisor("MLS", robot.compile()), 15, 60,
+    data = sample_trajectories(flat, solved_decisor("MLS", robot.compile()), 15, 60,
                                np.random.default_rng(4), belief_model=robot.compile(),
                                explore=0.3)
     runs = from_trajectories(robot, data.states, data.actions, data.observations)
@@ -105,7 +105,7 @@ def test_log_likelihood_never_decreases_over_iterations(robot, simulated, streng
 
 def test_labeled_runs_recover_the_true_numbers(robot):
     truth = scaled(robot, np.random.default_rng(11))
-    data = sample_trajectories(truth.compile(), make_decisor("MLS", robot.compile()), 30, 200,
+    data = sample_trajectories(truth.compile(), solved_decisor("MLS", robot.compile()), 30, 200,
                                np.random.default_rng(12), belief_model=robot.compile(),
                                explore=0.5)
     runs = from_trajectories(robot, data.states, data.actions, data.observations, labeled=True)

@@ -162,7 +162,7 @@ class RecordedActions(Decisor):
     def reset(self) -> None:
         self._next = 0
 
-    def decide(self, belief: np.ndarray, true_state: int | None = None) -> Decision:
+    def decide(self, belief: np.ndarray) -> Decision:
         i, self._next = self._next, self._next + 1
         if i < len(self._actions):
             return Decision(self._actions[i], self.name, "the recorded action")
