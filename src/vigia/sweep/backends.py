@@ -9,12 +9,12 @@ wait is bounded by ``task_timeout``: a backend that finishes no task for that lo
 
 from __future__ import annotations
 
-import importlib
 import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from vigia.errors import ConfigError, VigiaError
+from vigia.extras import require
 from vigia.sweep.tasks import Task, TaskResult, run_task
 
 BACKENDS = ("local", "ray", "dask")
@@ -46,11 +46,7 @@ def run_tasks(tasks: Sequence[Task], *, backend: str = "local", address: str | N
 
 
 def _require(module: str) -> Any:
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        raise ConfigError(f"the {module.split('.')[0]} backend needs its package: "
-                          "pip install 'vigia[sweep]'") from None
+    return require("sweep", module)
 
 
 def _local(tasks: list[Task], address: str | None, workers: int, done: Progress,

@@ -75,14 +75,14 @@ def _bench(spec: SweepSpec, model: object, monitors: dict[str, float], seed: int
            ) -> dict[str, float]:
     from vigia.bench.runner import run_scenario
     from vigia.bench.scenario import load_scenario
-    from vigia.decision import make_decisor
+    from vigia.decision import solved_decisor
 
     metrics: dict[str, float] = {}
     for name in spec.scenarios:
         scenario = _with_monitors(load_scenario(name), monitors)
         for decisor in spec.decisors:
             run = run_scenario(scenario, model, seed=seed,
-                               decisor=make_decisor(decisor, model))
+                               decisor=solved_decisor(decisor, model))
             metrics[f"{scenario.name}/{decisor} reached"] = float(run.reached_goal)
             metrics[f"{scenario.name}/{decisor} time"] = round(run.duration, 3)
     return metrics
@@ -106,10 +106,10 @@ def _with_monitors(scenario, values: dict[str, float]):
 def _scripts(model: object) -> dict[str, float]:
     """For each shipped script: 1 where the run is the script's exactly (``kept``) or keeps
     the paper's order of recoveries (``order``), else 0 (a run the script cannot answer too)."""
-    from vigia.decision import make_decisor
+    from vigia.decision import solved_decisor
     from vigia.explain import load_script, replay
 
-    mls = make_decisor("MLS", model)
+    mls = solved_decisor("MLS", model)
     metrics: dict[str, float] = {}
     for name, recoveries in SCRIPT_RECOVERIES.items():
         script = load_script(name)
