@@ -15,40 +15,9 @@ from vigia.learn import LearnError, fit, fitted_text, from_trajectories
 from vigia.learn.data import from_records
 from vigia.learn.em import dense_tables, expectations
 from vigia.learn.hmm import factor_steps, forward_backward, forward_backward_reference
-from vigia.learn.params import Structure
-from vigia.model.factored import NoisyOr
+from vigia.learn.params import named_numbers, perturbed
 from vigia.model.robot import robot_factored
 from vigia.sim.trajectories import sample_trajectories
-
-
-def scaled(model, rng):
-    """``model`` with every free number's odds scaled by a factor in [0.5, 2]."""
-    def odds(p):
-        f = float(np.exp(rng.uniform(np.log(0.5), np.log(2.0))))
-        return f * p / (1 - p + f * p) if 0 < p < 1 else p
-
-    transitions = []
-    for r in model.transitions:
-        table = r.table.copy()
-        if table.shape == (2, 2):
-            table[0, 1], table[1, 0] = odds(table[0, 1]), odds(table[1, 0])
-            table[0, 0], table[1, 1] = 1 - table[0, 1], 1 - table[1, 0]
-        elif table.shape == (2,):
-            table[1] = odds(table[1])
-            table[0] = 1 - table[1]
-        transitions.append(dataclasses.replace(r, table=table))
-    observations = []
-    for r in model.observations:
-        if isinstance(r.law, NoisyOr):
-            law = NoisyOr(odds(r.law.leak), tuple((c, odds(p)) for c, p in r.law.causes))
-        else:
-            law = r.law.copy()
-            law[1] = odds(law[1])
-            law[0] = 1 - law[1]
-        observations.append(dataclasses.replace(r, law=law))
-    return dataclasses.replace(model, transitions=tuple(transitions),
-                               observations=tuple(observations), source="<perturbed>",
-                               _cache={})
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +42,9 @@ def test_compiled_kernel_equals_plain_numpy_with_labels_and_gaps(robot, simulate
     observations[::7] = -1  # steps without a usable observation
     runs = dataclasses.replace(runs, label_of=labels, observations=observations)
     T, O = dense_tables(robot)
+    flat = robot.compile()
+    np.testing.assert_array_equal(T, [flat.dense_T(a) for a in range(flat.num_actions)])
+    np.testing.assert_array_equal(O, [flat.dense_O(a) for a in range(flat.num_actions)])
     args = (T, O, runs.actions, runs.observations, runs.offsets, runs.starts, runs.label_of,
             runs.masks)
     fast = forward_backward(*args, factors=factor_steps(robot))
@@ -88,7 +60,7 @@ def test_compiled_kernel_equals_plain_numpy_with_labels_and_gaps(robot, simulate
 
 @pytest.mark.parametrize("strength", [0.0, 10.0])
 def test_log_likelihood_never_decreases_over_iterations(robot, simulated, strength):
-    truth = scaled(robot, np.random.default_rng(3))
+    truth = perturbed(robot, np.random.default_rng(3))
     flat = truth.compile()
     data = sample_trajectories(flat, solved_decisor("MLS", robot.compile()), 15, 60,
                                np.random.default_rng(4), belief_model=robot.compile(),
@@ -104,15 +76,14 @@ def test_log_likelihood_never_decreases_over_iterations(robot, simulated, streng
 
 
 def test_labeled_runs_recover_the_true_numbers(robot):
-    truth = scaled(robot, np.random.default_rng(11))
+    truth = perturbed(robot, np.random.default_rng(11))
     data = sample_trajectories(truth.compile(), solved_decisor("MLS", robot.compile()), 30, 200,
                                np.random.default_rng(12), belief_model=robot.compile(),
                                explore=0.5)
     runs = from_trajectories(robot, data.states, data.actions, data.observations, labeled=True)
     result = fit(robot, runs, strength=0.0, iterations=3)
-    empty = dataclasses.replace(robot, _cache={})
-    true_numbers = {n.name: n.value for n in Structure(truth).numbers(
-        truth, empty, Structure(robot).counts(robot, *_zero_counts(robot)))}
+    true_numbers = named_numbers(truth)
+    assert set(true_numbers) == set(named_numbers(robot))
     checked = 0
     for n in result.numbers:
         if n.trials >= 300:  # well determined: within 4 binomial standard errors
@@ -120,11 +91,6 @@ def test_labeled_runs_recover_the_true_numbers(robot):
             assert abs(n.value - p) <= 4 * np.sqrt(p * (1 - p) / n.trials) + 1e-3, n.name
             checked += 1
     assert checked >= 12
-
-
-def _zero_counts(model):
-    A, S, Z = len(model.actions), model.num_states, model.num_observations
-    return np.zeros((A, S, S)), np.zeros((A, S, Z))
 
 
 def test_the_fitted_file_reads_back_to_the_fitted_model(robot, simulated):

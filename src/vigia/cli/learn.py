@@ -27,6 +27,17 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "default 0.2; 0: fit on all)")
     parser.add_argument("--iterations", type=int, default=None,
                         help="at most this many EM iterations (default 200)")
+    parser.add_argument("--config", type=Path,
+                        help="monitor and supervisor config (TOML) for the bags' replay "
+                             "(default: the recorded run's, else vigia's)")
+    for flag, default, what in (("--odom", "/odom", "odometry"), ("--cmd-vel", "/cmd_vel",
+                                "command"), ("--plan", "/plan", "plan"),
+                                ("--goal", "/goal_pose", "goal"),
+                                ("--pose", "/amcl_pose", "map-frame pose estimate")):
+        parser.add_argument(flag, default=default, help=f"{what} topic in the bags "
+                            f"(default {default})")
+    parser.add_argument("--time", choices=("header", "log"), default="header",
+                        help="time bag samples by header stamps (default) or log times")
     parser.add_argument("--json", action="store_true",
                         help="print a JSON object: the fitted numbers, held-out log-likelihood")
 
@@ -43,7 +54,18 @@ def run(args: argparse.Namespace) -> int:
     if not 0.0 <= args.holdout < 1.0:
         raise LearnError(f"--holdout is a share of the runs in [0, 1), got {args.holdout}")
     strength = PRIOR_STRENGTH if args.prior_strength is None else args.prior_strength
-    runs = read_runs(prior, args.runs)
+    setup = None
+    if args.config is not None:
+        from vigia.monitors import build_monitors, read_config
+        from vigia.supervisor import SupervisorConfig
+
+        table, source = read_config(args.config)
+        setup = (SupervisorConfig.from_table(table, source), build_monitors(table, source))
+    from vigia.ros import Topics
+
+    runs = read_runs(prior, args.runs, topics=Topics(args.odom, args.cmd_vel, args.plan,
+                                                     args.goal, args.pose),
+                     time=args.time, setup=setup)
     every = round(1 / args.holdout) if args.holdout > 0 else 0
     held = [r for r in range(len(runs)) if every and r % every == every - 1]
     train = runs.subset([r for r in range(len(runs)) if r not in held]) if held else runs

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,6 +21,13 @@ from vigia.errors import VigiaError, did_you_mean
 from vigia.learn.em import LearnError, Runs
 from vigia.model import POMDP
 from vigia.model.factored import FactoredModel
+
+if TYPE_CHECKING:
+    from vigia.monitors import Monitor
+    from vigia.ros import Topics
+    from vigia.supervisor import SupervisorConfig
+
+    BagSetup = tuple[SupervisorConfig, Sequence[Monitor]]
 
 #: The observation a trace writes for an FP step without usable telemetry.
 UNOBSERVED = "unobserved"
@@ -169,18 +176,22 @@ class RecordedActions(Decisor):
         return Decision(self._fp, self.name, "after the recording: follow the path")
 
 
-def read_bag_runs(model: FactoredModel, path: str | Path) -> Runs:
-    """The run in the rosbag2 at ``path``, through the replay's monitors."""
-    from vigia.ros import read_bag, replay
+def read_bag_runs(model: FactoredModel, path: str | Path, *, topics: Topics | None = None,
+                  time: str = "header", setup: BagSetup | None = None) -> Runs:
+    """The run in the rosbag2 at ``path``, through the replay's monitors: ``setup`` (a config
+    and monitors) or, by default, those the run was recorded with (vigia's for a foreign bag)."""
+    from vigia.ros import Topics, read_bag, replay
 
     flat = model.compile()
-    recording = read_bag(path)
+    recording = read_bag(path, topics=topics or Topics(), time=time)  # type: ignore[arg-type]
     recorded = [s.get("action", "FP") for s in recording.steps]
     unknown = sorted({a for a in recorded if a not in flat.actions})
     if unknown:
         raise LearnError(f"{path}:/vigia/step: action {unknown[0]!r} is not an action of "
                          f"{model.source}{did_you_mean(str(unknown[0]), flat.actions)}")
-    result, _ = replay(recording, flat, decisor=RecordedActions(flat, recorded))
+    config, monitors = setup if setup is not None else (None, None)
+    result, _ = replay(recording, flat, config=config, monitors=monitors,
+                       decisor=RecordedActions(flat, recorded))
     truth = {(s.get("action"), round(float(s.get("t_start", -1)), 3)): s.get("truth")
              for s in recording.steps}
     records: list[dict[str, Any]] = [{"kind": "run", "marginals": dict.fromkeys(
@@ -193,19 +204,24 @@ def read_bag_runs(model: FactoredModel, path: str | Path) -> Runs:
                                                            range(len(result.steps))])
 
 
-def read_runs(model: FactoredModel, paths: Sequence[str | Path]) -> Runs:
-    """The runs of every trace (``.jsonl``) and bag (a folder, ``.mcap`` or ``.db3``) given."""
+def read_runs(model: FactoredModel, paths: Sequence[str | Path], *, topics: Topics | None = None,
+              time: str = "header", setup: BagSetup | None = None) -> Runs:
+    """The runs of every trace (``.jsonl``) and bag (a folder, ``.mcap`` or ``.db3``) given;
+    ``topics``, ``time`` and ``setup`` are for the bags (:func:`read_bag_runs`)."""
     parts = []
     for path in map(Path, paths):
         if not path.exists():
             raise LearnError(f"{path}: no such trace or bag")
         is_bag = path.is_dir() or path.suffix in (".mcap", ".db3")
         try:
-            parts.append(read_bag_runs(model, path) if is_bag else read_trace_runs(model, path))
+            parts.append(read_bag_runs(model, path, topics=topics, time=time, setup=setup)
+                         if is_bag else read_trace_runs(model, path))
         except LearnError:
             raise
-        except VigiaError as error:
-            raise LearnError(f"{path}: {error}") from None
+        except VigiaError as error:  # a bag's or trace's own error, located
+            message = str(error)
+            raise LearnError(message if message.startswith(str(path)) else
+                             f"{path}: {message}") from None
     if not parts:
         raise LearnError("no runs given: name trace files (.jsonl) or bags")
     return Runs.concatenate(parts)

@@ -13,13 +13,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 from threadpoolctl import threadpool_limits
 
 from vigia.errors import VigiaError
 from vigia.learn.hmm import Expectations, factor_steps, forward_backward
 from vigia.learn.params import Counts, Number, Structure
-from vigia.model.factored import FactoredModel
+from vigia.model.factored import FactoredModel, _product
 
 #: Default pseudo-count strength of the prior per distribution (a few steps' worth).
 PRIOR_STRENGTH = 10.0
@@ -95,13 +94,15 @@ class Runs:
 
 
 def dense_tables(model: FactoredModel) -> tuple[np.ndarray, np.ndarray]:
-    """The compiled ``T`` ``(A, S, S)`` and ``O`` ``(A, S, Z)`` of ``model`` as dense arrays."""
-    flat = model.compile()
-
-    def dense(m: object) -> np.ndarray:
-        return m.toarray() if sp.issparse(m) else np.asarray(m)  # type: ignore[union-attr]
-
-    return (np.stack([dense(m) for m in flat.T]), np.stack([dense(m) for m in flat.O]))
+    """The flat ``T`` ``(A, S, S)`` and ``O`` ``(A, S, Z)`` of ``model``, dense, as
+    :meth:`~vigia.model.factored.FactoredModel.compile` builds them (without the rewards,
+    which learning does not need and which cost most of a compile)."""
+    S, n, m = model.num_states, len(model.components), len(model.observation_components)
+    T = np.stack([_product([model.component_transitions(a, k) for k in range(n)], S)
+                  for a in model.actions])
+    O = np.stack([_product([model.component_observations(a, j) for j in range(m)], S)
+                  for a in model.actions])
+    return T, O
 
 
 def expectations(model: FactoredModel, runs: Runs,

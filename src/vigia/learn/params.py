@@ -230,8 +230,8 @@ class Structure:
                     continue
                 total = float(crow.sum())
                 for w in range(len(row)):
-                    if prow[w] == 0 or (comp.is_binary and v is not None and w == v):
-                        continue  # a structural zero; a binary row's "stays" is 1 - the other
+                    if prow[w] == 0 or (comp.is_binary and w == (0 if v is None else v)):
+                        continue  # a structural zero; a binary row's other entry is 1 - this
                     if comp.is_binary and v is not None:
                         part = "arise" if v == 0 else "clear"
                     elif v is None:
@@ -325,3 +325,49 @@ def _log_dirichlet(prior: np.ndarray, value: np.ndarray, strength: float) -> flo
     positive = prior > 0
     return float(strength * np.sum(prior[positive] * np.log(np.maximum(value[positive],
                                                                        1e-300))))
+
+
+def named_numbers(model: FactoredModel) -> dict[str, float]:
+    """Every free number of ``model`` by name (as :meth:`Structure.numbers` names them)."""
+    A, S, Z = len(model.actions), model.num_states, model.num_observations
+    structure = Structure(model)
+    counts = structure.counts(model, np.zeros((A, S, S)), np.zeros((A, S, Z)))
+    return {n.name: n.value for n in structure.numbers(model, model, counts)}
+
+
+def perturbed(model: FactoredModel, rng: np.random.Generator, low: float = 0.5,
+              high: float = 2.0) -> FactoredModel:
+    """``model`` with the odds ``p / (1 - p)`` of every free number scaled by a factor drawn
+    log-uniformly from ``[low, high]`` (so numbers near 1 stay probabilities); what learning's
+    recovery is tested against. A binary row keeps its other entry at 1 minus the number."""
+    def scale(p: float) -> float:
+        f = float(np.exp(rng.uniform(np.log(low), np.log(high))))
+        return f * p / (1.0 - p + f * p) if 0.0 < p < 1.0 else p
+
+    def scale_row(row: np.ndarray, keep: int) -> np.ndarray:
+        if not _free(row):
+            return row
+        out = row.copy()
+        out[keep] = scale(float(row[keep]))
+        out[1 - keep] = 1.0 - out[keep]
+        return out
+
+    transitions = []
+    for r in model.transitions:
+        table = r.table
+        if table.shape == (2, 2):
+            table = np.array([scale_row(table[0], 1), scale_row(table[1], 0)])
+        elif table.shape == (2,):
+            table = scale_row(table, 1)
+        transitions.append(dataclasses.replace(r, table=table))
+    observations = []
+    for r in model.observations:
+        law: np.ndarray | NoisyOr
+        if isinstance(r.law, NoisyOr):
+            law = NoisyOr(scale(r.law.leak), tuple((c, scale(p)) for c, p in r.law.causes))
+        else:
+            law = scale_row(r.law, 1) if r.law.shape == (2,) else r.law
+        observations.append(dataclasses.replace(r, law=law))
+    return dataclasses.replace(model, transitions=tuple(transitions),
+                               observations=tuple(observations),
+                               source=f"{model.source} perturbed", _cache={})
