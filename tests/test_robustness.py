@@ -129,8 +129,11 @@ def test_traces_missing_deep_schemaless_and_nan(tmp_path):
         ('{"index": 1}', r"t.jsonl:2:1: found a record of kind None, expected an object with "
                          r"\"kind\" one of run, step, end"),
         ('{"kind": "end", "reason": "x", "t_end": NaN}', r"t.jsonl:2:1: found NaN"),
-        ('{"kind": "end", "reason": "x"}', r"t.jsonl:2:1: found no 't_end', expected an end "
-                                           r"record with 't_end' a float or int"),
+        ('{"kind": "end", "reason": "x", "t_end": "5"}', r"t.jsonl:2:1: found t_end: '5', "
+                                                         r"expected an end record with 't_end' "
+                                                         r"a float or int"),
+        ('{"kind": "step", "action": "FP"}', r"t.jsonl:2:1: found no 'observation', expected "
+                                             r"a step record with 'observation' a str"),
     ]:
         with pytest.raises(ParseError, match=message):
             read_trace(write(tmp_path, "t.jsonl", run + line + "\n"))

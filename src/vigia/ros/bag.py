@@ -31,16 +31,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from rosbags.rosbag2 import Reader
 from tqdm import tqdm
 
 from vigia.core.io import foreign, parse_json
+from vigia.core.telemetry import Telemetry
 from vigia.errors import did_you_mean
+from vigia.extras import require
 from vigia.monitors.base import DEFAULT_MAX_GAP
 from vigia.monitors.geometry import compose
 from vigia.ros import messages as m
 from vigia.ros.mcap import BagError, readable, scan
-from vigia.supervisor.telemetry import Telemetry
+
+Reader = require("ros", "rosbags.rosbag2").Reader
 
 TimeSource = Literal["header", "log"]
 #: The topics vigia writes about its own run (read back to replay a recorded run exactly).

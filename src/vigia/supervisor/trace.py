@@ -15,11 +15,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TextIO
 
 from vigia.core.io import parse_json, read_text
+from vigia.core.telemetry import Telemetry
 from vigia.errors import ParseError
-from vigia.supervisor.telemetry import Telemetry
 
 if TYPE_CHECKING:
-    from vigia.monitors.base import Symptom
+    from vigia.core.symptoms import Symptom
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,9 +51,12 @@ class StepRecord:
     #: What went wrong and how it was handled: a monitor disabled, an impossible observation.
     events: tuple[str, ...] = ()
     samples: tuple[Telemetry, ...] = field(default=(), repr=False)
+    #: The components truly active after the step, where the adapter knows them (the bench
+    #: does; :meth:`~vigia.supervisor.adapter.ReportsTruth.truth`); ``None`` on a real robot.
+    truth: frozenset[str] | None = None
 
     def as_json(self) -> dict[str, object]:
-        return {
+        out: dict[str, object] = {
             "kind": "step",
             "index": self.index,
             "t_start": self.t_start,  # exact, as the replay of a recording needs them
@@ -74,6 +77,9 @@ class StepRecord:
                 "last": self.samples[-1].summary() if self.samples else None,
             },
         }
+        if self.truth is not None:
+            out["truth"] = sorted(self.truth)
+        return out
 
 
 class Sink(Protocol):
@@ -119,15 +125,20 @@ class JsonlTrace:
             self._stream.close()
 
 
-#: The keys each kind of record must have, with their JSON types (a float key takes an int
-#: too); keys not listed (``truth``, what later versions add) are kept unchecked.
-SCHEMA: dict[str, dict[str, tuple[type, ...]]] = {
-    "run": {"t_start": (float, int)},
-    "step": {"index": (int,), "t_start": (float, int), "t_end": (float, int), "action": (str,),
-             "ended_by": (str,), "outcome": (list,), "observation": (str,),
-             "top_states": (list,), "marginals": (dict,), "next_action": (str,),
-             "reason": (str,)},
-    "end": {"reason": (str,), "t_end": (float, int)},
+#: Per kind of record, the keys it must have (``True``) or may have, with their JSON types (a
+#: float key takes an int too). Keys not listed (``truth``, what later versions add) are kept
+#: unchecked; every number is finite (:func:`vigia.core.io.parse_json`).
+SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
+    "run": {"t_start": ((float, int), False), "marginals": ((dict,), False),
+            "monitors": ((list,), False), "config": ((dict,), False),
+            "first_action": ((str,), False)},
+    "step": {"action": ((str,), True), "observation": ((str,), True),
+             "index": ((int,), False), "t_start": ((float, int), False),
+             "t_end": ((float, int), False), "ended_by": ((str,), False),
+             "outcome": ((list,), False), "top_states": ((list,), False),
+             "marginals": ((dict,), False), "next_action": ((str,), False),
+             "reason": ((str,), False)},
+    "end": {"reason": ((str,), False), "t_end": ((float, int), False)},
 }
 
 
@@ -157,7 +168,9 @@ def _checked_record(record: object, source: str, line: int) -> dict[str, object]
         kind = record.get("kind") if isinstance(record, dict) else type(record).__name__
         raise ParseError(source, line, 1, f"a record of kind {kind!r}",
                          f"an object with \"kind\" one of {', '.join(SCHEMA)}")
-    for key, types in SCHEMA[str(record["kind"])].items():
+    for key, (types, required) in SCHEMA[str(record["kind"])].items():
+        if key not in record and not required:
+            continue
         value = record.get(key)
         if not isinstance(value, types) or isinstance(value, bool):
             found = f"{key}: {value!r}" if key in record else f"no {key!r}"
