@@ -72,14 +72,19 @@ def _corpus(limit: int = 20_000) -> list[bytes]:
     return [p.read_bytes() for p in sorted(folder.glob("*.pomdp")) if p.stat().st_size <= limit]
 
 
+_DECISORS: dict[str, object] = {}
+
+
 def _script(path: Path) -> object:
-    from vigia.decision import make_decisor
+    from vigia.decision import solved_decisor
     from vigia.explain import load_script, replay
     from vigia.model.robot import robot_model
 
     model = robot_model()
     script = load_script(path)
-    return replay(script, model, make_decisor(script.decisor, model))
+    if script.decisor not in _DECISORS:  # solving the COMDP once per strategy
+        _DECISORS[script.decisor] = solved_decisor(script.decisor, model)
+    return replay(script, model, _DECISORS[script.decisor])  # type: ignore[arg-type]
 
 
 def _scenario(path: Path) -> object:
