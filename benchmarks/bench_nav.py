@@ -1,95 +1,96 @@
-"""The navigation bench: vigia's supervisor against a Nav2-style navigator, on every scenario.
+"""The navigation bench: every navigator on every scenario, the same seeds, the table in the docs.
 
-    .venv/bin/python benchmarks/bench_nav.py [--seeds 20] [--jobs 2] [--doc docs/bench.md]
+    .venv/bin/python benchmarks/bench_nav.py [--seeds 30] [--workers 2] [--split evaluation]
+        [--navigators vigia-MLS nav2 ...] [--results runs/bench-nav.jsonl] [--doc docs/bench.md]
+        [SCENARIO ...]
 
-Each scenario runs with seeds 0..N-1 under vigia (the embedded model, MLS, the scenario's
-monitors) and under the Nav2-style baseline (vigia.bench.nav2) on the same bench and seeds. The
-table gives the success rate (every task truly reached), the mean time to goal of the successful
-runs (simulated seconds), how often vigia's run ended as the scenario expects (``[expect]``) and
-the most common sequence of recoveries. It is printed and written into ``--doc`` between the
-``bench:begin`` and ``bench:end`` markers.
+Each scenario runs with seeds 0..N-1 under each navigator (vigia.bench.report.NAVIGATORS) on
+``--workers`` joblib processes, a progress bar on stderr. The table (vigia.bench.report.table:
+success with a 95% Wilson interval, median time to goal, ``[expect]`` clauses, recoveries, false
+alarms on nominal runs, wins and losses per navigator pair with exact p) is printed and written
+into ``--doc`` between the ``bench:begin`` and ``bench:end`` markers. Every run's outcome is
+also written to ``--results`` (JSON lines); ``--merge FILE ...`` builds the table from such files
+(and this run's), so a table can be put together from runs made at different times.
+vigia-POLICY acts by alpha vectors solved once here (``--policy-seconds``) or read (``--policy``),
+the same for every worker.
 """
 
 from __future__ import annotations
 
 import argparse
-import multiprocessing
+import dataclasses
+import json
 import sys
 import time
-from collections import Counter
 from pathlib import Path
 
 from tqdm import tqdm
 
-from vigia.bench.nav2 import run_nav2
-from vigia.bench.runner import run_scenario
-from vigia.bench.scenario import load_scenario, scenario_names
-from vigia.model.robot import robot_model
+from vigia.bench.report import NAVIGATORS, Outcome, is_nominal, run_all, table
+from vigia.bench.scenario import SPLITS, load_scenario, scenario_names
 
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
 
 
-def one(task: tuple[str, str, int]) -> tuple[str, str, int, bool, float, str, bool, float]:
-    """Run one (navigator, scenario, seed); what the table needs, and the CPU seconds."""
-    navigator, name, seed = task
-    scenario = load_scenario(name)
-    start = time.process_time()
-    if navigator == "vigia":
-        run = run_scenario(scenario, robot_model(), seed=seed)
-        recoveries, expected = run.recoveries, _as_expected(scenario, run.ending, run.recoveries)
-    else:
-        nav2 = run_nav2(scenario, seed=seed)
-        run, recoveries, expected = nav2, nav2.recoveries, False
-    return (navigator, name, seed, run.reached_goal, run.duration, " ".join(recoveries) or "-",
-            expected, time.process_time() - start)
-
-
-def _as_expected(scenario, ending: str, recoveries: list[str]) -> bool:  # type: ignore[no-untyped-def]
-    """The run ended as ``[expect]`` says and took its actions in that order."""
-    taken = iter(recoveries)
-    return ending == scenario.expect.ends and all(a in taken for a in scenario.expect.actions)
-
-
-def table(results: list[tuple]) -> str:
-    rows = ["| scenario | vigia success | vigia time to goal (s) | as expected | vigia recoveries "
-            "(most common) | Nav2 success | Nav2 time to goal (s) | Nav2 recoveries "
-            "(most common) |", "|---|---|---|---|---|---|---|---|"]
-    for name in sorted({r[1] for r in results}):
-        cells = [name]
-        for navigator in ("vigia", "nav2"):
-            mine = [r for r in results if r[0] == navigator and r[1] == name]
-            reached = [r[4] for r in mine if r[3]]
-            cells.append(f"{len(reached)}/{len(mine)}")
-            cells.append(f"{sum(reached) / len(reached):.0f}" if reached else "-")
-            if navigator == "vigia":
-                cells.append(f"{sum(r[6] for r in mine)}/{len(mine)}")
-            sequence, count = Counter(r[5] for r in mine).most_common(1)[0]
-            cells.append(f"{sequence} ({count})")
-        rows.append("| " + " | ".join(cells) + " |")
-    return "\n".join(rows)
+def _read(path: Path) -> list[Outcome]:
+    out = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        row = json.loads(line)
+        out.append(Outcome(**{**row, "tasks": tuple(row["tasks"]),
+                              "recoveries": tuple(row["recoveries"]),
+                              "expect": tuple((c, h) for c, h in row["expect"])}))
+    return out
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=20)
-    parser.add_argument("--jobs", type=int, default=2, help="worker processes")
+    parser.add_argument("--seeds", type=int, default=30, help="seeds 0..N-1 (default 30)")
+    parser.add_argument("--workers", type=int, default=2, help="joblib worker processes")
+    parser.add_argument("--navigators", nargs="+", default=list(NAVIGATORS), metavar="NAV")
+    parser.add_argument("--split", choices=SPLITS, help="only this split's scenarios")
+    parser.add_argument("--policy", type=Path, help="alpha vectors for vigia-POLICY")
+    parser.add_argument("--policy-seconds", type=float, default=30.0,
+                        help="time to solve vigia-POLICY's alpha vectors (default 30)")
+    parser.add_argument("--results", type=Path, default=Path("runs/bench-nav.jsonl"))
+    parser.add_argument("--merge", type=Path, nargs="*", default=[],
+                        help="earlier --results files to put into the table")
     parser.add_argument("--doc", type=Path, default=Path("docs/bench.md"))
-    parser.add_argument("scenarios", nargs="*", help="default: all")
+    parser.add_argument("--no-doc", action="store_true", help="print only")
+    parser.add_argument("scenarios", nargs="*", help="default: all (of --split)")
     args = parser.parse_args()
-    names = args.scenarios or scenario_names()
-    tasks = [(nav, name, seed) for name in names for seed in range(args.seeds)
-             for nav in ("vigia", "nav2")]
+    names = args.scenarios or scenario_names(args.split)
+    alpha = None
+    if "vigia-POLICY" in args.navigators and args.seeds > 0:
+        alpha = _policy(args.policy, args.policy_seconds)
     wall = time.perf_counter()
-    with multiprocessing.Pool(args.jobs) as pool:
-        results = list(tqdm(pool.imap_unordered(one, tasks), total=len(tasks), file=sys.stderr,
-                            desc="bench runs"))
+    bar = tqdm(total=len(names) * args.seeds * len(args.navigators), desc="bench runs",
+               file=sys.stderr)
+
+    def progress(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    outcomes = run_all(args.navigators, names, range(args.seeds), workers=args.workers,
+                       alpha=alpha, progress=progress)
+    bar.close()
     wall = time.perf_counter() - wall
-    cpu = sum(r[7] for r in results)
-    text = table(results)
-    footer = (f"\n\n{args.seeds} seeds per scenario and navigator, {len(results)} runs; "
-              f"{cpu:.0f} s of CPU, {wall:.0f} s wall clock with {args.jobs} processes.")
+    if outcomes:
+        args.results.parent.mkdir(parents=True, exist_ok=True)
+        args.results.write_text("".join(json.dumps(dataclasses.asdict(o)) + "\n"
+                                        for o in outcomes), encoding="utf-8")
+    merged = {(o.navigator, o.scenario, o.seed): o
+              for path in args.merge for o in _read(path)}
+    merged.update({(o.navigator, o.scenario, o.seed): o for o in outcomes})
+    every = list(merged.values())
+    scenarios = {o.scenario: load_scenario(o.scenario) for o in every}
+    text = table(every, {n: s.split for n, s in scenarios.items()},
+                 {n: is_nominal(s) for n, s in scenarios.items()})
+    seeds = sorted({len({o.seed for o in every if o.scenario == s and o.navigator == n})
+                    for s in scenarios for n in {o.navigator for o in every}} - {0})
+    footer = (f"\n\nSeeds per scenario and navigator: {', '.join(map(str, seeds))}; "
+              f"{len(every)} runs, {sum(o.cpu for o in every):.0f} s of CPU; this invocation "
+              f"{len(outcomes)} runs in {wall:.0f} s wall clock on {args.workers} workers.")
     print(text + footer)
-    if args.doc.is_file():
+    if not args.no_doc and args.doc.is_file():
         doc = args.doc.read_text(encoding="utf-8")
         if BEGIN in doc and END in doc:
             head, rest = doc.split(BEGIN, 1)
@@ -97,6 +98,20 @@ def main() -> int:
                                 encoding="utf-8")
             print(f"table written into {args.doc}", file=sys.stderr)
     return 0
+
+
+def _policy(path: Path | None, seconds: float) -> object:
+    """vigia-POLICY's alpha vectors: read from ``path``, or solved once for ``seconds``."""
+    from vigia.model.robot import robot_model
+
+    if path is not None:
+        from vigia.formats import read_alpha
+
+        return read_alpha(path)
+    from vigia.solvers.pointbased import solve
+
+    print(f"solving vigia-POLICY's alpha vectors ({seconds:g} s)", file=sys.stderr)
+    return solve(robot_model(), time_limit=seconds).alpha
 
 
 if __name__ == "__main__":

@@ -71,7 +71,7 @@ class Simulation:
 
     def __init__(self, floor: Floor, obstacles: list[Obstacle], robot: RobotSpec,
                  start: tuple[float, float, float], *, step_time: float,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, absent: frozenset[str] = frozenset()) -> None:
         self.robot_spec, self.step_time, self.rng = robot, step_time, rng
         config = {
             "world": {"width": floor.width, "height": floor.height, "step_time": step_time,
@@ -95,14 +95,19 @@ class Simulation:
                                   seed=int(rng.integers(2**31)))
         self._robot = self.env.robot
         walls = len(config["obstacle"]) - len(obstacles)
-        hidden = frozenset(self.env.obstacle_list[walls + i].id
-                           for i, o in enumerate(obstacles) if not o.visible)
+        #: The scenario's obstacles as IR-SIM objects, in the scenario's order.
+        self.obstacles = [self.env.obstacle_list[walls + i] for i in range(len(obstacles))]
+        self._shift = [np.zeros(2) for _ in obstacles]
+        hidden = frozenset(self.obstacles[i].id for i, o in enumerate(obstacles) if not o.visible)
         self.lidar = _MaskedLidar(
             self._robot.state[:3], self._robot.id, hidden, range_max=robot.lidar_range,
             angle_range=robot.lidar_fov, number=robot.lidar_beams)
         self.lidar.parent = self._robot
         self._robot.sensors = [self.lidar]
         self._robot.lidar = self.lidar
+        for i, o in enumerate(obstacles):
+            if o.name in absent:
+                self.hide_obstacle(i)
         self.lidar.step(self._robot.state[:3])
         self.time = 0.0
 
@@ -141,3 +146,27 @@ class Simulation:
         """Put the robot at ``pose`` (a kidnap); the next step's sensors see the new place."""
         self._robot.set_state(list(pose))
         self.lidar.step(self._robot.state[:3])
+
+    def hide_obstacle(self, index: int) -> None:
+        """Take the scenario's obstacle ``index`` out of the world (it disappears)."""
+        if self.obstacle_present(index):
+            self.env.delete_object(self.obstacles[index].id)
+
+    def show_obstacle(self, index: int) -> None:
+        """Put the scenario's obstacle ``index`` back into the world (it appears)."""
+        if not self.obstacle_present(index):
+            self.env.add_object(self.obstacles[index])
+
+    def obstacle_present(self, index: int) -> bool:
+        return self.obstacles[index] in self.env.objects
+
+    def shift_obstacle(self, index: int, dx: float, dy: float) -> None:
+        """Move the scenario's obstacle ``index`` by ``(dx, dy)`` metres."""
+        self._shift[index] = self._shift[index] + (dx, dy)
+        self.obstacles[index].set_state([*self._shift[index], 0.0])
+        self.env.build_tree()
+
+    def obstacle_box(self, index: int) -> tuple[float, float, float, float]:
+        """Where the scenario's obstacle ``index`` is now: its box's bounds."""
+        x0, y0, x1, y1 = self.obstacles[index].geometry.bounds
+        return float(x0), float(y0), float(x1), float(y1)

@@ -1,4 +1,4 @@
-"""One bench run's world: the simulation, the robot's navigation, the scenario's faults, the log.
+"""One bench run's world: the simulation, the robot's navigation, the scenario's events, the log.
 
 :meth:`BenchWorld.step` is one fixed simulation step: the running behavior's command goes
 through the (possibly faulty) motors into IR-SIM, odometry updates the estimate, the lidar is read
@@ -17,7 +17,7 @@ from vigia.bench.controller import PathFollower, scan_points
 from vigia.bench.localization import Localizer, compose
 from vigia.bench.navigation import Navigation
 from vigia.bench.planner import GridPlanner
-from vigia.bench.scenario import Fault, Scenario
+from vigia.bench.scenario import ANY_RECOVERY, Fault, Scenario
 from vigia.bench.simulation import Simulation
 from vigia.errors import UnknownNameError
 from vigia.supervisor.telemetry import Telemetry
@@ -55,14 +55,19 @@ class BenchWorld:
         start = np.array(scenario.start) + rng.normal(0.0, 1.0, 3) * np.array(
             [START_NOISE[0], START_NOISE[0], START_NOISE[1]])
         self.sim = Simulation(floor, list(scenario.obstacles), scenario.robot, tuple(start),
-                              step_time=scenario.step_time, rng=rng)
+                              step_time=scenario.step_time, rng=rng,
+                              absent=scenario.absent_at_start)
         planner = GridPlanner(floor, radius=scenario.robot.radius + 0.05)
         goals = [(name, floor.place(name)) for name in scenario.goals]
         self.nav = Navigation(goals, planner, PathFollower(scenario.robot, scenario.controller),
                               Localizer(scenario.localization, start, rng))
         self.nav.replan()
         self.motor = 1.0
-        self._pending: list[Fault] = sorted(scenario.faults, key=lambda f: f.at)
+        #: The events still to happen, each with the time its trigger fired (None: not yet).
+        self._pending: list[tuple[Fault, float | None]] = [(f, None) for f in scenario.faults]
+        #: Obstacles on their way: (index, the shift still to go, speed in m/s).
+        self._moving: list[tuple[int, np.ndarray, float]] = []
+        self.recoveries_ended: list[str] = []
         self.behavior: Behavior | None = None
         self.points = scan_points(*self.sim.scan(), scenario.robot.lidar_range)
         self.samples: list[Telemetry] = []
@@ -101,6 +106,8 @@ class BenchWorld:
         """Begin ``action``; an FP while FP runs just goes on."""
         if action not in BEHAVIORS:
             raise UnknownNameError("action", action, BEHAVIORS)
+        if self.behavior is not None and self.behavior.action != "FP":
+            self.recoveries_ended.append(self.behavior.action)
         if action == "FP" and self.behavior is not None and self.behavior.action == "FP":
             return
         self.behavior = BEHAVIORS[action](self)
@@ -115,7 +122,7 @@ class BenchWorld:
             self.step()
 
     def step(self) -> None:
-        self._apply_faults()
+        self._apply_events()
         behavior = self.behavior
         v, w = behavior.command() if behavior is not None and behavior.outcome is None else STOP
         since = self.time - self._bumped_at
@@ -140,22 +147,64 @@ class BenchWorld:
         samples, self.samples = self.samples, []
         return samples
 
-    def _apply_faults(self) -> None:
-        while self._pending and self._pending[0].at <= self.time + 1e-9:
-            fault = self._pending.pop(0)
-            if fault.kind == "motor":
-                self.motor = fault.factor
-            elif fault.kind == "kidnap":
-                assert fault.place is not None
-                x, y = self.scenario.floor.place(fault.place)
-                self.sim.teleport((x, y, math.radians(fault.heading)))
-            elif fault.kind == "wrong-way":  # follow a stale route back to the start
-                self.nav.route = self.nav.planner.plan(tuple(self.nav.pose[:2]),
-                                                       self.scenario.start[:2])
-                self.nav.follower.reset()
-            else:  # "heading": the localization turns its estimate
-                self.nav.localizer.displace(np.array([0.0, 0.0, math.radians(fault.heading)]))
-            self.log.events.append((self.time, fault.describe(), self.sim.pose))
+    def _apply_events(self) -> None:
+        """Fire the scenario's events whose trigger (and delay) has come, in file order, and
+        move the obstacles on their way."""
+        waiting: list[tuple[Fault, float | None]] = []
+        for fault, fired in self._pending:
+            if fired is None and self._triggered(fault):
+                fired = self.time if fault.trigger.at is None else fault.trigger.at
+            if fired is not None and fired + fault.trigger.delay <= self.time + 1e-9:
+                self._happen(fault)
+            else:
+                waiting.append((fault, fired))
+        self._pending = waiting
+        still: list[tuple[int, np.ndarray, float]] = []
+        for index, left, speed in self._moving:
+            distance = float(np.hypot(*left))
+            step = left if distance <= speed * self.scenario.step_time else \
+                left * (speed * self.scenario.step_time / distance)
+            self.sim.shift_obstacle(index, float(step[0]), float(step[1]))
+            if distance > speed * self.scenario.step_time:
+                still.append((index, left - step, speed))
+        self._moving = still
+
+    def _triggered(self, fault: Fault) -> bool:
+        trigger = fault.trigger
+        if trigger.at is not None:
+            return trigger.at <= self.time + 1e-9
+        if trigger.near is not None:
+            pose = self.sim.pose
+            return math.hypot(pose[0] - trigger.near[0], pose[1] - trigger.near[1]) \
+                <= trigger.radius
+        if trigger.after_task is not None:
+            return len(self.nav.results) >= trigger.after_task
+        return any(trigger.after_recovery in (ANY_RECOVERY, a) for a in self.recoveries_ended)
+
+    def _happen(self, fault: Fault) -> None:
+        if fault.kind == "motor":
+            self.motor = fault.factor
+        elif fault.kind == "kidnap":
+            assert fault.to is not None
+            self.sim.teleport((fault.to[0], fault.to[1], math.radians(fault.heading)))
+        elif fault.kind == "wrong-way":  # follow a stale route back to the start
+            self.nav.route = self.nav.planner.plan(tuple(self.nav.pose[:2]),
+                                                   self.scenario.start[:2])
+            self.nav.follower.reset()
+        elif fault.kind in ("jump", "heading"):  # the localization's estimate jumps
+            self.nav.localizer.displace(np.array([fault.dx, fault.dy,
+                                                  math.radians(fault.heading)]))
+        else:  # an obstacle event
+            index = [o.name for o in self.scenario.obstacles].index(fault.obstacle)
+            if fault.kind == "appear":
+                self.sim.show_obstacle(index)
+            elif fault.kind == "disappear":
+                self.sim.hide_obstacle(index)
+            elif fault.speed > 0:
+                self._moving.append((index, np.array(fault.by), fault.speed))
+            else:
+                self.sim.shift_obstacle(index, *fault.by)
+        self.log.events.append((self.time, fault.describe(), self.sim.pose))
 
     # services the behaviors use
 

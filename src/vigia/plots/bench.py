@@ -41,8 +41,14 @@ def plot_run(run: BenchRun, path: str | Path) -> Path:
     ax = fig.add_subplot(grid[:, 0])
     ax.imshow(floor.walls, origin="lower", cmap="Greys", vmin=0, vmax=1.6,
               extent=(0, floor.width, 0, floor.height), interpolation="nearest")
-    for ob in scenario.obstacles:
-        x0, y0, x1, y1 = ob.box
+    for i, ob in enumerate(scenario.obstacles):  # where each is at the end (moved: from where)
+        if not np.allclose(run.world.sim.obstacle_box(i), ob.box):
+            x0, y0, x1, y1 = ob.box
+            ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor="none",
+                                   edgecolor="saddlebrown", linestyle=":", linewidth=1))
+        if not run.world.sim.obstacle_present(i):
+            continue
+        x0, y0, x1, y1 = run.world.sim.obstacle_box(i)
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor="peru" if ob.visible
                                else "none", edgecolor="saddlebrown", hatch=None if ob.visible
                                else "//", linestyle="-" if ob.visible else "--", linewidth=1.5))
