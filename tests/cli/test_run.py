@@ -44,3 +44,20 @@ def test_unknown_scenario_is_a_clear_error(tmp_path: Path,
     assert main(["run", "nominal", "--decisor", "MLZ", "--out", str(tmp_path)]) == 2
     assert "unknown strategy 'MLZ'" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())  # refused before any file was written
+
+
+def test_a_scenario_file_in_the_new_language_runs(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "maps").mkdir()
+    (tmp_path / "maps" / "strip.map").write_text(
+        "#########\n#.......#\n#.a...b.#\n#.......#\n#########\n")
+    path = tmp_path / "mine.toml"
+    path.write_text('split = "evaluation"\nfloor = "maps/strip.map"\ncell = 1.0\nstart = "a"\n'
+                    'goals = ["b"]\ntime_limit = 30\n[[obstacles]]\nname = "cart"\n'
+                    'box = [7.0, 1.2, 7.4, 1.6]\n[[faults]]\nkind = "move"\nobstacle = "cart"\n'
+                    'after_task = 1\nby = [0.0, 1.0]\n[expect]\nno_recovery = true\n')
+    assert main(["run", str(path), "--json", "--out", str(tmp_path)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["reached_goal"] is True and result["recoveries"] == []
+    assert main(["run", "--list"]) == 0
+    assert "\nhospital-bed-then-motor        evaluation " in capsys.readouterr().out

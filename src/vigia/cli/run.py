@@ -62,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.list:
         for name in scenario_names():
-            print(f"{name:<24} {load_scenario(name).description}")
+            scenario = load_scenario(name)
+            print(f"{name:<30} {scenario.split:<10} {scenario.description}")
         return 0
     if args.scenario is None:
         raise VigiaError("name a scenario (vigia run --list shows them)")
