@@ -23,6 +23,7 @@ from itertools import combinations
 
 from vigia.bench.scenario import Scenario, load_scenario
 from vigia.errors import ConfigError, UnknownNameError
+from vigia.extras import require
 
 #: The navigators, in the table's order: vigia with each decisor; the baselines.
 VIGIA = ("vigia-MLS", "vigia-QMDP", "vigia-POLICY")
@@ -124,11 +125,11 @@ def run_all(navigators: Sequence[str], scenarios: Sequence[str], seeds: Iterable
     if workers < 1:
         raise ConfigError(f"--workers must be at least 1, got {workers}")
     tasks = [(n, s, seed) for s in scenarios for seed in seeds for n in navigators]
-    from joblib import Parallel, delayed
+    joblib = require("bench", "joblib")
 
     out: list[Outcome] = []
-    jobs = Parallel(n_jobs=workers, return_as="generator_unordered")(
-        delayed(run_one)(n, s, seed, alpha) for n, s, seed in tasks)
+    jobs = joblib.Parallel(n_jobs=workers, return_as="generator_unordered")(
+        joblib.delayed(run_one)(n, s, seed, alpha) for n, s, seed in tasks)
     for outcome in jobs:
         out.append(outcome)
         if progress is not None:
