@@ -1,18 +1,23 @@
-"""Quality of the point-based solvers at equal time, next to SARSOP on the same kind of machine.
+"""Quality of the point-based solvers at equal CPU time, next to SARSOP on the same machine.
 
-For tiger-grid, hallway, hallway2, tag-avoid, RockSample_4_4 and RockSample_5_5: our lower and
-upper bounds on the value of the start belief after ``--time-limit`` seconds, and the policy's
-simulated discounted reward (``--episodes`` episodes of ``--steps`` steps, mean +- standard
-error, seeded), beside SARSOP's figures from the corpus's index.tsv (``pomdpsol --timeout``). A
-row counts as "as good" when our lower bound is at least SARSOP's or our simulated reward is at
-least SARSOP's minus the two standard errors combined.
+Default: every corpus file of 200 states and more (RockSample_4_4, RockSample_5_5,
+RockSample_7_8, tag-avoid). HSVI2 runs ``--time-limit`` CPU seconds (60) per file and its lower
+bound on the start belief's value is read at 30 s and at the end from the run's history; beside
+it SARSOP's lower bound after 30 s and 60 s: run here, in the same session, where ``--sarsop``
+names a built ``pomdpsol`` (its ``--timeout`` counts CPU seconds too), else the 60 s figures of
+the corpus's ``sarsop-60s.tsv`` (measured on this machine) and no 30 s figure. ``--doc`` writes
+the table into docs/solvers.md between its markers. Files outside the corpus can be given by
+path (``--models path/to/cit.pomdp``).
 
-    .venv/bin/python benchmarks/bench_solvers.py                 # 60 s each, HSVI2
-    .venv/bin/python benchmarks/bench_solvers.py --time-limit 20 --solvers hsvi,perseus
+    .venv/bin/python benchmarks/bench_solvers.py --sarsop /path/to/pomdpsol --doc docs/solvers.md
+    .venv/bin/python benchmarks/bench_solvers.py --simulate --models tiger-grid,hallway
     .venv/bin/python benchmarks/bench_solvers.py --kernel   # the sawtooth: numba vs numpy
 
-``--kernel`` times the upper bound's inner loop, the sawtooth over belief points, compiled with
-numba against the same formula in vectorized numpy, on hallway2's successors of sampled beliefs.
+``--simulate`` prints the older table instead: bounds after ``--time-limit`` seconds and the
+policy's simulated discounted reward (``--episodes`` x ``--steps``, seeded) beside the figures
+of the corpus's index.tsv. ``--kernel`` times the upper bound's inner loop, the sawtooth over
+belief points, compiled with numba against the same formula in vectorized numpy, on
+hallway2's successors of sampled beliefs.
 """
 
 from __future__ import annotations
@@ -20,7 +25,11 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import os
+import re
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -33,10 +42,99 @@ from vigia.sim.events import CommonDraws
 from vigia.sim.simulator import Simulator, Start
 from vigia.solvers import pointbased
 from vigia.solvers.mdp import value_iteration
-from vigia.solvers.pointbased import SOLVERS, solve
+from vigia.solvers.pointbased import SOLVERS, PointBasedResult, solve
 
 CORPUS = Path(__file__).resolve().parents[1].parent / "shared" / "pomdp"
-MODELS = ("tiger-grid", "hallway", "hallway2", "tag-avoid", "RockSample_4_4", "RockSample_5_5")
+SIMULATED = ("tiger-grid", "hallway", "hallway2", "tag-avoid", "RockSample_4_4", "RockSample_5_5")
+#: The corpus files of at least this many states are the default.
+LARGE = 200
+#: Where --doc writes its table.
+BEGIN, END = "<!-- bench_solvers: begin -->", "<!-- bench_solvers: end -->"
+
+
+def large_models(corpus: Path) -> list[str]:
+    with open(corpus / "index.tsv", newline="") as f:
+        return sorted(row["file"].removesuffix(".pomdp")
+                      for row in csv.DictReader(f, delimiter="\t") if int(row["states"]) >= LARGE)
+
+
+def model_path(name: str, corpus: Path) -> Path:
+    path = Path(name)
+    return path if path.suffix.lower() == ".pomdp" else corpus / f"{name}.pomdp"
+
+
+def sarsop_60s(corpus: Path) -> dict[str, float]:
+    with open(corpus / "sarsop-60s.tsv", newline="") as f:
+        return {row["file"].removesuffix(".pomdp"): float(row["sarsop_lower"])
+                for row in csv.DictReader(f, delimiter="\t")}
+
+
+def run_sarsop(pomdpsol: Path, path: Path, limit: float) -> tuple[float, float]:
+    """SARSOP's lower bound at the start belief after ``limit`` CPU seconds (``--timeout``), and
+    the CPU seconds its process used (its own summary table's last row gives the bound)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        began = os.times()
+        done = subprocess.run([str(pomdpsol), str(path), "--timeout", f"{limit:g}", "-o",
+                               str(Path(tmp) / "out.policy")], capture_output=True, text=True,
+                              timeout=20 * limit + 600, check=False)
+        ended = os.times()
+    rows = re.findall(r"^\s*([\d.]+)\s+(\d+)\s+(\d+)\s+(-?[\d.e+-]+)\s+(-?[\d.e+-]+)",
+                      done.stdout, flags=re.M)
+    if not rows:
+        raise RuntimeError(f"pomdpsol printed no bounds for {path}: {done.stdout[-500:]}"
+                           f"{done.stderr[-500:]}")
+    cpu = (ended.children_user - began.children_user) + (ended.children_system
+                                                          - began.children_system)
+    return float(rows[-1][3]), cpu
+
+
+def lower_at(found: PointBasedResult, seconds: float) -> float:
+    """The lower bound at ``seconds`` CPU seconds of the run (the last one reported by then)."""
+    return max((b.lower for b in found.history if b.seconds <= seconds), default=-math.inf)
+
+
+def compare_table(args: argparse.Namespace) -> list[str]:
+    names = args.models.split(",") if args.models else large_models(args.corpus)
+    reference = sarsop_60s(args.corpus)
+    checkpoints = (args.time_limit / 2, args.time_limit)
+    header = ("model", "states", "obs", *(f"HSVI2 {t:g} s" for t in checkpoints),
+              *(f"SARSOP {t:g} s" for t in checkpoints), "ahead at", "HSVI2 upper")
+    rows = []
+    for name in tqdm(names, desc="models", file=sys.stderr):
+        path = model_path(name, args.corpus)
+        model = read_pomdp(path)
+        found = solve(model, time_limit=args.time_limit)
+        ours = [lower_at(found, t) for t in checkpoints]
+        if args.sarsop is not None:
+            theirs = [run_sarsop(args.sarsop, path, t)[0] for t in checkpoints]
+        else:
+            theirs = [math.nan, reference.get(path.stem, math.nan)]
+        ahead = [f"{t:g} s" for t, a, b in zip(checkpoints, ours, theirs, strict=True)
+                 if a >= b - 5e-5]
+        rows.append((path.stem, str(model.num_states), str(model.num_observations),
+                     *(f"{v:.4f}" for v in ours),
+                     *("-" if math.isnan(v) else f"{v:.4f}" for v in theirs),
+                     ", ".join(ahead) or "no", f"{found.upper:.4f}"))
+    source = (f"SARSOP ({args.sarsop.name}) run here, the same session" if args.sarsop
+              else "SARSOP from sarsop-60s.tsv")
+    lines = [f"CPU-second limits; HSVI2's bounds at {checkpoints[0]:g} s read from its "
+             f"{checkpoints[1]:g} s run; {source}; load average "
+             f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end", "",
+             "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    lines.append("")
+    lines.append("Ahead means HSVI2's lower bound is at least SARSOP's at that time "
+                 "(to the 4 printed digits).")
+    return lines
+
+
+def write_doc(doc: Path, lines: list[str]) -> None:
+    text = doc.read_text()
+    if BEGIN not in text or END not in text:
+        raise SystemExit(f"{doc}: no {BEGIN} ... {END} markers to write the table between")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    doc.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
 
 
 def sarsop_figures(corpus: Path) -> dict[str, dict[str, str]]:
@@ -101,24 +199,11 @@ def kernel_table(corpus: Path, seed: int) -> None:
               f"(x{timings['numpy'] / seconds:.1f} against numpy)")
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--time-limit", type=float, default=60.0)
-    parser.add_argument("--solvers", default="hsvi",
-                        help=f"comma-separated, of {', '.join(sorted(SOLVERS))}")
-    parser.add_argument("--models", default=",".join(MODELS))
-    parser.add_argument("--episodes", type=int, default=2000)
-    parser.add_argument("--steps", type=int, default=200)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--corpus", type=Path, default=CORPUS)
-    parser.add_argument("--kernel", action="store_true", help="time the sawtooth kernel only")
-    args = parser.parse_args()
-    if args.kernel:
-        kernel_table(args.corpus, args.seed)
-        return 0
+def simulate_table(args: argparse.Namespace) -> int:
     sarsop = sarsop_figures(args.corpus)
     rows = []
-    jobs = [(m, s) for m in args.models.split(",") for s in args.solvers.split(",")]
+    models = args.models.split(",") if args.models else SIMULATED
+    jobs = [(m, s) for m in models for s in args.solvers.split(",")]
     began = time.perf_counter()
     for name, solver in tqdm(jobs, desc="models", file=sys.stderr):
         model = read_pomdp(args.corpus / f"{name}.pomdp")
@@ -154,6 +239,39 @@ def main() -> int:
         good = sum(r[-1] == "yes" for r in rows if r[1] == solver)
         print(f"{solver}: as good as SARSOP on {good} of "
               f"{sum(r[1] == solver for r in rows)}")
+    return 0
+
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--time-limit", type=float, default=60.0, help="CPU seconds per run")
+    parser.add_argument("--solvers", default="hsvi",
+                        help=f"--simulate: comma-separated, of {', '.join(sorted(SOLVERS))}")
+    parser.add_argument("--models", default="",
+                        help="comma-separated corpus names or .pomdp paths (default: every "
+                             f"corpus file of {LARGE} states or more)")
+    parser.add_argument("--sarsop", type=Path, help="a built pomdpsol to run beside")
+    parser.add_argument("--doc", type=Path, help="write the table into this markdown file")
+    parser.add_argument("--simulate", action="store_true",
+                        help="the older table: bounds and simulated reward vs index.tsv")
+    parser.add_argument("--episodes", type=int, default=2000)
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--corpus", type=Path, default=CORPUS)
+    parser.add_argument("--kernel", action="store_true", help="time the sawtooth kernel only")
+    args = parser.parse_args()
+    if args.kernel:
+        kernel_table(args.corpus, args.seed)
+        return 0
+    if args.simulate:
+        return simulate_table(args)
+    began = time.perf_counter()
+    lines = compare_table(args)
+    print("\n".join(lines))
+    print(f"({time.perf_counter() - began:.0f} s wall in all)")
+    if args.doc is not None:
+        write_doc(args.doc, lines)
     return 0
 
 

@@ -171,7 +171,7 @@ def test_kronecker_batches_equal_plain_products():
     model = POMDP(tuple(f"s{i}" for i in range(S)), ("a0", "a1"), ("z0", "z1", "z2"), 0.9,
                   np.full(S, 1.0 / S), T, O, RewardRules.from_rows([]))
     updater = BeliefUpdater(model)
-    assert all(f is not None for f in updater._factors)
+    assert all(passes for passes in updater.plans)
     beliefs = rng.dirichlet(np.ones(S), size=50)
     actions, obs = rng.integers(2, size=50), rng.integers(Z, size=50)
     expected = np.array([eq6(model, b, a, z) for b, a, z in zip(beliefs, actions, obs,
@@ -182,3 +182,48 @@ def test_kronecker_batches_equal_plain_products():
     for b, a, z, want in zip(beliefs[:5], actions, obs, expected, strict=False):
         np.testing.assert_allclose(updater.update(b, int(a), int(z)), want, rtol=1e-12)
         np.testing.assert_allclose(updater.predict(b, int(a)), b @ T[a], rtol=1e-12)
+
+
+def test_kronecker_chains_split_into_the_smallest_factors():
+    from vigia.belief.kernel import kronecker_chain
+
+    rng = np.random.default_rng(10)
+    factors = [rng.dirichlet(np.ones(n), size=n) for n in (2, 4, 2)]
+    T = np.kron(np.kron(factors[0], np.eye(3)), np.kron(factors[1], factors[2]))
+    chain = kronecker_chain(T)
+    assert [len(f) for f in chain] == [2, 3, 4, 2]
+    assert np.array_equal(chain[1], np.eye(3))  # an identity comes out exactly: no pass
+    product = chain[0]
+    for f in chain[1:]:
+        product = np.kron(product, f)
+    np.testing.assert_allclose(product, T, atol=1e-15)
+
+
+def test_the_robot_models_kernel_equals_plain_numpy_eq6():
+    """Every action's passes (FP's 2 x 4 x 4 x 2 x 2, NP's sparse one), single and batched,
+    against ``b @ T[a] * O[a][:, z]`` normalized, on beliefs spread over the simplex."""
+    from vigia.formats import load_model
+
+    model = load_model("robot")
+    updater = BeliefUpdater(model)
+    assert all(passes is not None for passes in updater.plans)
+    rng = np.random.default_rng(11)
+    B = 700
+    beliefs = rng.dirichlet(np.full(model.num_states, 0.3), size=B)
+    actions = rng.integers(model.num_actions, size=B)
+    observations = np.empty(B, dtype=np.int64)
+    expected = np.empty_like(beliefs)
+    for i, (b, a) in enumerate(zip(beliefs, actions, strict=True)):
+        joint = (b @ model.dense_T(a))[:, None] * model.dense_O(a)
+        observations[i] = rng.choice(model.num_observations, p=joint.sum(axis=0))
+        x = joint[:, observations[i]]
+        expected[i] = x / x.sum()
+    np.testing.assert_allclose(updater.update_batch(beliefs, actions, observations), expected,
+                               rtol=1e-12, atol=1e-300)
+    for i in range(0, B, 7):
+        np.testing.assert_allclose(updater.update(beliefs[i], int(actions[i]),
+                                                  int(observations[i])), expected[i],
+                                   rtol=1e-12, atol=1e-300)
+    for a in range(model.num_actions):
+        np.testing.assert_allclose(updater.predict_batch(beliefs[:50], a),
+                                   beliefs[:50] @ model.dense_T(a), rtol=1e-12, atol=1e-300)

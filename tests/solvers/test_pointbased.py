@@ -155,3 +155,19 @@ def test_acting_by_the_vectors_earns_what_the_lower_bound_promises(corpus_dir) -
         AlphaVectorPolicy(model, found.alpha), Start("start", model.start, model.start),
         CommonDraws(0, 2000))
     assert returns.mean() + 3 * returns.std() / np.sqrt(len(returns)) >= found.lower
+
+
+def test_the_time_limit_counts_cpu_seconds_of_the_process(corpus_dir) -> None:
+    """A run that sleeps between trials (wall time passing, no CPU) goes on to its CPU limit,
+    and stops there within a trial."""
+    import time
+
+    model = read_pomdp(corpus_dir / "hallway.pomdp")  # far from converged after 1 s
+    naps: list[float] = []
+    wall, cpu = time.perf_counter(), time.process_time()
+    found = solve(model, time_limit=1.0, progress=lambda now: naps.append(time.sleep(0.01)))
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    assert not found.converged
+    assert 1.0 <= found.seconds <= cpu <= 1.0 + 0.5
+    assert found.history[-1].seconds == pytest.approx(found.seconds, abs=0.05)
+    assert wall >= found.seconds + 0.01 * len(naps) - 0.05  # the naps were not counted

@@ -1,16 +1,15 @@
 """The exact belief update of the paper's eq. 6, for one belief and for a batch of beliefs.
 
-``b'(s') = O(z|a,s') sum_s T(s'|s,a) b(s) / Pr(z | b, a)``: a product with ``T[a]`` (dense, or
-CSR for sparse models), a product with the column ``O[a][:, z]``, a normalization. A batch is
-grouped by action, so each group is one matrix product (BLAS, or a sparse product); a compiled
-kernel then applies each row's observation column and normalizes it in one pass, writing the
-rows back in place. An observation of probability zero (on the robot model, any monitor
-outside FP) shows as a zero sum, and only then does the slow, explaining path run.
-
-Transitions of independent groups of components are Kronecker products, ``T[a] = kron(F, G)``
-(on the robot model every action's but NP's, 8 x 8 times 16 x 16): then a batch's product is
-two small ones, ``S (m + n)`` multiply-adds per belief instead of ``S**2``
-(:func:`kronecker_factors` finds them in the flat matrix, exactly, for any model).
+``b'(s') = O(z|a,s') sum_s T(s'|s,a) b(s) / Pr(z | b, a)``: a product with ``T[a]``, a product
+with the column ``O[a][:, z]``, a normalization. Where ``T[a]`` is a Kronecker product of small
+factors (independent components: on the robot model every action's but NP's, FP's as
+2 x 4 x 4 x 2 x 2), or sparse, the product runs as passes of a compiled kernel
+(:mod:`vigia.belief.kernel`): ``b T[a]``, the observation and the normalization in one call,
+one belief or a batch spread over the cores; in a batch the last pass of each action's group
+is one BLAS product. Other transitions (dense without factors, or a sparse model's CSR) are
+BLAS or sparse products, then the same kernel observes and normalizes. An observation of
+probability zero (on the robot model, any monitor outside FP) shows as a zero sum, and only
+then does the slow, explaining path run.
 """
 
 from __future__ import annotations
@@ -22,8 +21,24 @@ import numba
 import numpy as np
 import scipy.sparse as sp
 
+from vigia.belief.kernel import (
+    LAST,
+    PARALLEL_GROUP,
+    group_by_action,
+    kronecker_factors,
+    pack,
+    plan,
+    update_group,
+    update_group_serial,
+    update_one,
+)
 from vigia.errors import ImpossibleObservationError, VigiaError
 from vigia.model import POMDP
+
+__all__ = ["BeliefUpdater", "ImpossibleObservationWarning", "OnImpossible", "as_beliefs",
+           "describe_belief", "kronecker_factors"]
+
+_FLOAT = np.dtype(np.float64)
 
 OnImpossible = Literal["raise", "predict"]
 
@@ -47,45 +62,6 @@ def as_beliefs(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
         want = "(S,)" if ndim == 1 else "(B, S)"
         raise VigiaError(f"belief has shape {beliefs.shape}, expected {want} with S={num_states}")
     return beliefs
-
-
-def kronecker_factors(T: np.ndarray, tol: float = 1e-13) -> tuple[np.ndarray, np.ndarray] | None:
-    """``(F, G)`` with ``kron(F, G) == T`` within ``tol`` entrywise, ``F`` as small as the
-    fewest multiply-adds allow, or None where ``T`` is no such product.
-
-    ``T[i*n + k, j*n + l] = F[i, j] G[k, l]``: rearranged as ``R[(i, j), (k, l)]`` it is the
-    rank-one ``vec(F) vec(G)^T``, read off the row and column of its largest entry.
-    """
-    S = T.shape[0]
-    sizes = sorted((m for m in range(2, S) if S % m == 0), key=lambda m: (m + S // m, m))
-    for m in sizes:
-        n = S // m
-        R = T.reshape(m, n, m, n).transpose(0, 2, 1, 3).reshape(m * m, n * n)
-        i, j = np.unravel_index(np.argmax(R), R.shape)
-        F = (R[:, j] / R[i, j]).reshape(m, m)
-        G = R[i].reshape(n, n)
-        if np.abs(np.kron(F, G) - T).max() <= tol:
-            return F, G
-    return None
-
-
-@numba.njit(cache=True, nogil=True)
-def _observe_and_normalize(predicted, columns, column_of, rows, out, failed):
-    """``out[rows[k]] = predicted[k] * columns[column_of[k]]``, normalized; ``failed[rows[k]]``
-    where that has no positive, finite sum (the row is then left untouched)."""
-    S = predicted.shape[1]
-    for k in range(predicted.shape[0]):
-        column = columns[column_of[k]]
-        total = 0.0
-        for s in range(S):
-            total += predicted[k, s] * column[s]
-        i = rows[k]
-        if total > 0.0 and total < np.inf:
-            scale = 1.0 / total
-            for s in range(S):
-                out[i, s] = predicted[k, s] * column[s] * scale
-        else:
-            failed[i] = True
 
 
 class BeliefUpdater:
@@ -114,18 +90,14 @@ class BeliefUpdater:
             sp.csr_array(sp.csr_array(t).T) if self._sparse else model.dense_T(a)
             for a, t in enumerate(model.T)
         ]
-        # (F^T, G) where T[a] = kron(F, G) saves at least three quarters of a batch's work.
-        self._factors: list[tuple[np.ndarray, np.ndarray] | None] = []
-        for a in range(model.num_actions):
-            found = None if self._sparse else kronecker_factors(model.dense_T(a))
-            if found is not None and 4 * sum(f.shape[0] for f in found) > self.num_states:
-                found = None
-            self._factors.append(None if found is None else
-                                 (np.ascontiguousarray(found[0].T), found[1]))
-        self._scratch = [np.empty(0), np.empty(0)]
+        #: Per action, the kernel's passes (None: a BLAS or sparse product instead).
+        self.plans = [None if self._sparse else plan(model.dense_T(a))
+                      for a in range(model.num_actions)]
         #: Row ``a * Z + z`` is the column ``O[a][:, z]``.
-        self._columns = np.ascontiguousarray(
+        columns = np.ascontiguousarray(
             np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]))
+        self._ints, self._floats = pack(self.plans, columns, self.num_observations)
+        self._scratch = np.empty(0)
 
     # -- indices ---------------------------------------------------------------------------
 
@@ -148,55 +120,13 @@ class BeliefUpdater:
         return z
 
     def _beliefs(self, beliefs: np.ndarray, ndim: int) -> np.ndarray:
-        return as_beliefs(beliefs, self.num_states, ndim)
+        return np.ascontiguousarray(as_beliefs(beliefs, self.num_states, ndim))
 
     # -- one belief ------------------------------------------------------------------------
 
     def predict(self, belief: np.ndarray, action: int | str) -> np.ndarray:
         """``b T[a]``: the distribution of the next state before the observation."""
-        return self._predict_one(self._beliefs(belief, 1), self._action(action))
-
-    def _predict_one(self, belief: np.ndarray, a: int) -> np.ndarray:
-        factors = self._factors[a]
-        if factors is not None:  # kron(F, G): two small products beat one large
-            Ft, G = factors
-            return (Ft @ (belief.reshape(Ft.shape[0], G.shape[0]) @ G)).ravel()
-        return self._transition[a] @ belief if self._sparse else belief @ self._transition[a]
-
-    def predict_batch(self, beliefs: np.ndarray, action: int | str,
-                      out: np.ndarray | None = None) -> np.ndarray:
-        """``beliefs T[a]`` for beliefs ``(B, S)`` and one action: the predicted beliefs, into
-        ``out`` (a float64 ``(B, S)`` array) where given, as numpy does."""
-        return self._predict_rows(self._beliefs(beliefs, 2), self._action(action), out)
-
-    def _predict_rows(self, beliefs: np.ndarray, a: int, out: np.ndarray | None = None
-                      ) -> np.ndarray:
-        """``beliefs T[a]``, into ``out`` where given."""
-        factors = self._factors[a]
-        if factors is not None:
-            # beliefs @ kron(F, G) as (B, m, n): G on the last axis, then F on the middle one.
-            Ft, G = factors
-            B, m, n = beliefs.shape[0], Ft.shape[0], G.shape[0]
-            inner = np.matmul(beliefs.reshape(B, m, n), G,
-                              out=self._work(0, B * m * n).reshape(B, m, n))
-            out = np.empty(beliefs.shape) if out is None else out
-            np.matmul(Ft, inner, out=out.reshape(B, m, n))
-            return out
-        if self._sparse:
-            predicted = (self._transition[a] @ beliefs.T).T
-            if out is None:
-                return np.ascontiguousarray(predicted)
-            out[...] = predicted
-            return out
-        return np.matmul(beliefs, self._transition[a], out=out)
-
-    def _work(self, slot: int, size: int) -> np.ndarray:
-        """A flat work array of ``size`` entries, kept between calls: a product written into
-        memory already in use skips the cost of fresh pages (measured 1.5 to 2 times faster
-        at batch 4096)."""
-        if self._scratch[slot].size < size:
-            self._scratch[slot] = np.empty(size)
-        return self._scratch[slot][:size]
+        return self.predict_batch(self._beliefs(belief, 1)[None], action)[0]
 
     def observation_probabilities(self, belief: np.ndarray, action: int | str) -> np.ndarray:
         """``Pr(z | b, a)`` for every observation, shape ``(Z,)``."""
@@ -209,17 +139,18 @@ class BeliefUpdater:
                ) -> np.ndarray:
         """The posterior belief after doing ``action`` in ``belief`` and observing
         ``observation`` (eq. 6); a new array."""
+        # The fast path: a float64 vector and int indices go straight to the kernel, which
+        # checks the ranges and the shape itself (about 1 us in all on a quiet machine).
+        if (type(belief) is np.ndarray and belief.ndim == 1 and belief.dtype is _FLOAT
+                and type(action) is int and type(observation) is int):
+            out = np.empty(self.num_states)
+            total = update_one(belief, action, observation, self._ints, self._floats, out)
+            if 0.0 < total < np.inf:
+                return out
         a, z = self._action(action), self._observation(observation)
         belief = self._beliefs(belief, 1)
-        u = self._predict_one(belief, a)
-        u *= self._columns[a * self.num_observations + z]
-        total = u.sum()
-        if 0.0 < total < np.inf:
-            u /= total
-            return u
-        if not np.isfinite(total):
-            raise VigiaError("belief has non-finite entries: " + repr(belief[:8]))
-        return self._impossible(belief, a, z)
+        out = self.update_batch(belief[None], np.array([a]), np.array([z]), _row=None)[0]
+        return out
 
     def _impossible(self, belief: np.ndarray, a: int, z: int, row: int | None = None
                     ) -> np.ndarray:
@@ -234,39 +165,89 @@ class BeliefUpdater:
                 "on_impossible='predict' to keep the predicted belief"
             )
         warnings.warn(f"{what}; keeping the predicted belief", ImpossibleObservationWarning,
-                      stacklevel=3)
+                      stacklevel=4)
         return self.predict(belief, a)
 
     # -- a batch ---------------------------------------------------------------------------
 
-    def update_batch(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray
-                     ) -> np.ndarray:
+    def predict_batch(self, beliefs: np.ndarray, action: int | str,
+                      out: np.ndarray | None = None) -> np.ndarray:
+        """``beliefs T[a]`` for beliefs ``(B, S)`` and one action: the predicted beliefs, into
+        ``out`` (a float64 ``(B, S)`` array) where given, as numpy does."""
+        beliefs, a = self._beliefs(beliefs, 2), self._action(action)
+        B = len(beliefs)
+        out = np.empty(beliefs.shape) if out is None else out
+        target = out if out.flags.c_contiguous and out.dtype == _FLOAT else np.empty(out.shape)
+        rows = np.arange(B)
+        self._group(beliefs, rows, a, np.zeros(B, dtype=np.int64), target, rows, observe=False)
+        if target is not out:
+            out[...] = target
+        return out
+
+    def _work(self, size: int) -> np.ndarray:
+        """A flat work array of ``size`` entries, kept between calls: a product written into
+        memory already in use skips the cost of fresh pages (measured 1.5 to 2 times faster
+        at batch 4096)."""
+        if self._scratch.size < size:
+            self._scratch = np.empty(size)
+        return self._scratch[:size]
+
+    def _group(self, beliefs: np.ndarray, rows: np.ndarray, a: int, observations: np.ndarray,
+               out: np.ndarray, out_rows: np.ndarray, observe: bool = True) -> np.ndarray:
+        """``beliefs[rows]`` with action ``a`` and their observations into ``out[out_rows]``
+        (``observe`` False: the predictions only); the status of each (0: done)."""
+        passes = self.plans[a]
+        n, S = len(rows), self.num_states
+        status = np.empty(n, dtype=np.int64)
+        if n == 0:
+            return status
+        source, source_rows, skip_last = beliefs, rows, False
+        everyone = n == len(beliefs)
+        if passes is None or (passes and passes[-1].kind == LAST):
+            # A product of the whole group: the transition (BLAS, or CSR), or the last pass's
+            # factor on the beliefs seen as (B * outer, k) (BLAS).
+            chosen = beliefs if everyone else beliefs[rows]
+            source, source_rows = self._work(n * S).reshape(n, S), np.arange(n)
+            if passes:
+                factor = passes[-1].factor
+                k = len(factor)
+                np.matmul(chosen.reshape(-1, k), factor, out=source.reshape(-1, k))
+                skip_last = True
+            elif self._sparse:
+                source[...] = (self._transition[a] @ chosen.T).T
+            else:
+                np.matmul(chosen, self._transition[a], out=source)
+        parallel = n >= PARALLEL_GROUP
+        (update_group if parallel else update_group_serial)(
+            source, source_rows, a, observations, skip_last, observe, self._ints, self._floats,
+            out, out_rows, status, min(n, 8 * numba.get_num_threads()) if parallel else 1)
+        return status
+
+    def update_batch(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray,
+                     *, _row: int | None = 0) -> np.ndarray:
         """Posterior beliefs ``(B, S)`` for beliefs ``(B, S)``, actions ``(B,)`` and
         observations ``(B,)`` (indices); row ``i`` equals ``update(beliefs[i], ...)``."""
         beliefs = self._beliefs(beliefs, 2)
-        actions = np.asarray(actions, dtype=np.int64)
-        observations = np.asarray(observations, dtype=np.int64)
+        actions = np.ascontiguousarray(actions, dtype=np.int64)
+        observations = np.ascontiguousarray(observations, dtype=np.int64)
         B = beliefs.shape[0]
         if actions.shape != (B,) or observations.shape != (B,):
             raise VigiaError(f"{B} beliefs need {B} actions and {B} observations, got "
                              f"shapes {actions.shape} and {observations.shape}")
         A, Z = self.model.num_actions, self.num_observations
-        if B and (actions.min() < 0 or actions.max() >= A or observations.min() < 0
-                  or observations.max() >= Z):
+        order, bounds = group_by_action(actions, observations, A, Z)
+        if bounds[0] < 0:
             raise VigiaError(f"actions must lie in 0..{A - 1} and observations in 0..{Z - 1}")
         out = np.empty((B, self.num_states))
-        failed = np.zeros(B, dtype=bool)
-        order = np.argsort(actions, kind="stable")
-        bounds = np.r_[0, np.cumsum(np.bincount(actions, minlength=A))]
+        failed = []
         for a in np.flatnonzero(np.diff(bounds)):
             rows = order[bounds[a]:bounds[a + 1]]
-            work = self._work(1, rows.size * self.num_states).reshape(rows.size, -1)
-            predicted = self._predict_rows(beliefs if rows.size == B else beliefs[rows], a,
-                                           out=work)
-            _observe_and_normalize(predicted, self._columns, a * Z + observations[rows], rows,
-                                   out, failed)
-        for i in np.flatnonzero(failed):
+            status = self._group(beliefs, rows, int(a), observations[rows], out, rows)
+            failed.extend(rows[status != 0])
+        for i in sorted(failed):
             if not np.all(np.isfinite(beliefs[i])):
-                raise VigiaError(f"belief {i} of the batch has non-finite entries")
-            out[i] = self._impossible(beliefs[i], int(actions[i]), int(observations[i]), i)
+                which = "belief" if _row is None else f"belief {i} of the batch"
+                raise VigiaError(f"{which} has non-finite entries: {beliefs[i][:8]!r}")
+            out[i] = self._impossible(beliefs[i], int(actions[i]), int(observations[i]),
+                                      None if _row is None else i)
         return out

@@ -25,7 +25,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="hsvi: heuristic search with both bounds (default); perseus: "
                              "randomized point-based backups over sampled beliefs")
     parser.add_argument("--time-limit", type=float, default=60.0, metavar="SECONDS",
-                        help="stop after this many seconds (default 60)")
+                        help="stop after this many CPU seconds of the process (default 60; as "
+                             "SARSOP's --timeout counts)")
     parser.add_argument("--precision", type=float, default=1e-3,
                         help="stop when upper - lower is at most this (default 0.001)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the solver's draws")
@@ -60,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         write_alpha(found.alpha, args.out)
     state = "converged" if found.converged else "time limit"
-    print(f"{model.source}: {args.solver}, {state} after {found.seconds:.2f} s: value of the "
+    print(f"{model.source}: {args.solver}, {state} after {found.seconds:.2f} CPU s: value of the "
           f"start belief in [{found.lower:.6g}, {found.upper:.6g}] (gap {found.gap:.3g}), "
           f"{len(found.alpha)} alpha vectors" + (f" written to {args.out}" if args.out else ""))
     if args.json:

@@ -2,10 +2,10 @@
 
 :func:`solve` brackets the optimal value of the start belief between a lower bound, a set of alpha
 vectors (the policy it returns), and an upper bound, a sawtooth over belief points. It is anytime:
-stop it at any moment (``time_limit``) and both bounds are valid. Why HSVI2 and not PBVI/Perseus
-(also here, as ``perseus``): it searches from the start belief only where the gap between the
-bounds matters, and the upper bound tells it when to stop; ``benchmarks/bench_solvers.py``
-measures both (docs/solvers.md).
+stop it at any moment (``time_limit``, in CPU seconds) and both bounds are valid. Why HSVI2 and not
+PBVI/Perseus (also here, as ``perseus``): it searches from the start belief only where the gap
+between the bounds matters, and the upper bound tells it when to stop;
+``benchmarks/bench_solvers.py`` measures both (docs/solvers.md).
 
 The bounds start from a blind policy (lower: one vector per action, the value of repeating that
 action forever) and from the fast informed bound (upper, iterated from the COMDP's Q values). A
@@ -30,6 +30,28 @@ from vigia.errors import ConfigError, ModelError, UnknownNameError
 from vigia.model.pomdp import POMDP
 from vigia.solvers.mdp import value_iteration
 
+
+class CpuClock:
+    """CPU seconds used by this process, all its threads (:func:`time.process_time`), read
+    afresh once ``refresh`` wall seconds have passed: the read is a system call, and on a loaded
+    machine it took milliseconds (a profile of a solver run at load 14 put a quarter of the run
+    in it). Between reads the clock stands still, so it never runs ahead of the process."""
+
+    def __init__(self, refresh: float = 0.005) -> None:
+        self.refresh = refresh
+        self._wall = -np.inf
+        self._cpu = 0.0
+
+    def __call__(self) -> float:
+        wall = time.perf_counter()
+        if wall - self._wall >= self.refresh:
+            self._wall, self._cpu = wall, time.process_time()
+        return self._cpu
+
+
+#: The solvers' clock: ``time_limit`` counts CPU seconds of this process, as SARSOP's
+#: ``--timeout`` does, so that a run on a busy machine does as much work as on a quiet one.
+cpu_seconds = CpuClock()
 #: How many beliefs Perseus samples by random walks from the start belief.
 PERSEUS_BELIEFS = 1000
 #: The upper bound's points are pruned when they have grown by this factor since the last time.
@@ -41,7 +63,7 @@ SPARSE_DENSITY = 0.05
 @dataclass(frozen=True)
 class Bounds:
     """The bounds on the start belief's value at one moment of a run, after ``trials`` trials
-    (hsvi) or stages (perseus)."""
+    (hsvi) or stages (perseus); ``seconds``: CPU seconds since the start."""
 
     seconds: float
     lower: float
@@ -59,7 +81,7 @@ class Bounds:
 class PointBasedResult:
     """A solver run: the bounds at the start belief, the policy, and how the bounds improved.
 
-    ``lower`` is exactly ``alpha.value(model.start)``.
+    ``lower`` is exactly ``alpha.value(model.start)``; ``seconds`` are CPU seconds.
     """
 
     lower: float
@@ -141,13 +163,16 @@ class LowerBound:
 
     Indices stay fixed until :meth:`compact`, which drops the vectors that a later one dominates
     everywhere. Nothing else is pruned: every vector's plan then continues with vectors of the
-    set (or better ones), so acting greedily by the set earns at least what it promises.
+    set (or better ones), so acting greedily by the set earns at least what it promises. The
+    vectors are also kept state-major, ``(S, N)``, so that the rows of a belief's support are
+    contiguous (a gather of columns cost about twice as much).
     """
 
     def __init__(self, actions: np.ndarray, vectors: np.ndarray) -> None:
         self.size = len(actions)
         self._actions = _grown(np.array(actions, dtype=np.int64), 64)
         self._vectors = _grown(np.array(vectors, dtype=np.float64), 64)
+        self._by_state = np.ascontiguousarray(self._vectors.T)
         self._dropped = np.zeros(len(self._actions), dtype=bool)
 
     def __len__(self) -> int:
@@ -168,22 +193,26 @@ class LowerBound:
         if support is None:
             support = np.flatnonzero(beliefs.any(axis=0))
             beliefs = beliefs[:, support]
-        scores = beliefs @ self.vectors[:, support].T
+        scores = beliefs @ self._by_state[support, :self.size]
         best = np.argmax(scores, axis=1)
         return scores[np.arange(len(best)), best], best
 
     def add(self, action: int, vector: np.ndarray) -> None:
         self._dropped[:self.size] |= np.all(self.vectors <= vector, axis=1)
-        self._actions, self._vectors, self._dropped = (
-            _grown(x, self.size + 1) for x in (self._actions, self._vectors, self._dropped))
+        if self.size == len(self._actions):
+            self._actions, self._vectors, self._dropped = (
+                _grown(x, self.size + 1) for x in (self._actions, self._vectors, self._dropped))
+            self._by_state = np.ascontiguousarray(self._vectors.T)
         self._actions[self.size], self._vectors[self.size] = action, vector
+        self._by_state[:, self.size] = vector
         self._dropped[self.size] = False
         self.size += 1
 
     def compact(self) -> None:
         """Remove the dominated vectors; the indices of the others change."""
         keep = np.flatnonzero(~self._dropped[:self.size])
-        self.__init__(self.actions[keep], self.vectors[keep])  # type: ignore[misc]
+        if len(keep) < self.size:
+            self.__init__(self.actions[keep], self.vectors[keep])  # type: ignore[misc]
 
     def alpha(self) -> AlphaVectors:
         return AlphaVectors(self.actions.copy(), self.vectors.copy())
@@ -291,12 +320,12 @@ def blind_lower_bound(dyn: Dynamics, seconds: float) -> LowerBound:
     A = dyn.num_actions
     gamma = dyn.discount
     vectors = np.repeat((dyn.R.min(axis=1) / (1.0 - gamma))[:, None], dyn.R.shape[1], axis=1)
-    deadline = time.perf_counter() + seconds
+    deadline = cpu_seconds() + seconds
     for _ in range(10_000):
         new = np.stack([dyn.R[a] + gamma * (dyn.T[a] @ vectors[a]) for a in range(A)])
         change = np.abs(new - vectors).max()
         vectors = new
-        if change < 1e-9 or time.perf_counter() > deadline:
+        if change < 1e-9 or cpu_seconds() > deadline:
             break
     return LowerBound(np.arange(A), vectors)
 
@@ -309,7 +338,7 @@ def informed_upper_bound(dyn: Dynamics, q_mdp: np.ndarray, seconds: float) -> np
     """
     A, Z = dyn.num_actions, dyn.num_observations
     q = q_mdp.copy()
-    deadline = time.perf_counter() + seconds
+    deadline = cpu_seconds() + seconds
     for _ in range(10_000):
         new = np.empty_like(q)
         for a in range(A):
@@ -319,7 +348,7 @@ def informed_upper_bound(dyn: Dynamics, q_mdp: np.ndarray, seconds: float) -> np
         new = np.minimum(new, q)
         change = np.abs(new - q).max()
         q = new
-        if change < 1e-9 or time.perf_counter() > deadline:
+        if change < 1e-9 or cpu_seconds() > deadline:
             break
     return q.max(axis=0)
 
@@ -416,7 +445,7 @@ def _hsvi_trial(run: _Backups, start: np.ndarray, epsilon: float, deadline: floa
     path: list[tuple[_Node, int, int]] = []
     node = run.expand(start)
     threshold = epsilon
-    while time.perf_counter() < deadline:
+    while cpu_seconds() < deadline:
         a = int(np.argmax(run.q_values(node)[1]))
         prob = node.prob[a]
         threshold /= run.dyn.discount
@@ -428,7 +457,7 @@ def _hsvi_trial(run: _Backups, start: np.ndarray, epsilon: float, deadline: floa
         node = run.expand(node.successor(a, z) / prob[z])
     run.update(node)
     for parent, a, z in reversed(path):
-        if time.perf_counter() > deadline:  # a very deep walk (discount near 1) is cut short
+        if cpu_seconds() > deadline:  # a very deep walk (discount near 1) is cut short
             break
         run.refresh(parent, a, z)
         run.update(parent)
@@ -441,7 +470,7 @@ def sample_beliefs(dyn: Dynamics, start: np.ndarray, rng: np.random.Generator, c
     found = {np.round(start, 12).tobytes(): start}
     belief = start
     for steps in range(1, 50 * count):
-        if len(found) >= count or time.perf_counter() > deadline:
+        if len(found) >= count or cpu_seconds() > deadline:
             break
         reach, joint = dyn.successors(belief)
         joint = joint[rng.integers(dyn.num_actions)]
@@ -467,7 +496,7 @@ def _perseus_stage(run: _Backups, beliefs: np.ndarray, rng: np.random.Generator,
     target -= 1e-9 * (1.0 + np.abs(target))  # the same dot products, summed in another order
     new = LowerBound(np.zeros(0, dtype=np.int64), np.zeros((0, beliefs.shape[1])))
     reached = np.full(len(beliefs), -np.inf)
-    while time.perf_counter() < deadline:
+    while cpu_seconds() < deadline:
         waiting = np.flatnonzero(reached < target)
         if waiting.size == 0:
             run.lower = new
@@ -498,7 +527,7 @@ class _PerseusRun:
     def __call__(self, run: _Backups, start: np.ndarray, rng: np.random.Generator,
                  deadline: float, gap: float) -> None:
         if self.beliefs is None:
-            budget = time.perf_counter() + 0.1 * (deadline - time.perf_counter())
+            budget = cpu_seconds() + 0.1 * (deadline - cpu_seconds())
             self.beliefs = sample_beliefs(run.dyn, start, rng, PERSEUS_BELIEFS, budget)
         _perseus_stage(run, self.beliefs, rng, deadline)
 
@@ -521,10 +550,10 @@ def solve(
 ) -> PointBasedResult:
     """Bound the value of ``model.start`` and return the lower bound's alpha-vector policy.
 
-    Stops when ``upper - lower <= precision`` or after ``time_limit`` seconds (the bounds are
-    valid at any stop). ``progress`` is called with the bounds after each trial (hsvi) or
-    stage (perseus). ``rng`` draws Perseus's beliefs (seed 0 where none is given); hsvi is
-    deterministic.
+    Stops when ``upper - lower <= precision`` or after ``time_limit`` CPU seconds of this
+    process (:data:`cpu_seconds`, as SARSOP's ``--timeout``; the bounds are valid at any stop).
+    ``progress`` is called with the bounds after each trial (hsvi) or stage (perseus). ``rng``
+    draws Perseus's beliefs (seed 0 where none is given); hsvi is deterministic.
     """
     if solver not in SOLVERS:
         raise UnknownNameError("solver", solver, SOLVERS)
@@ -540,7 +569,7 @@ def solve(
 def _solve(model: POMDP, solver: str, time_limit: float, precision: float,
            rng: np.random.Generator, progress: Progress | None) -> PointBasedResult:
     step = SOLVERS[solver]()
-    started = time.perf_counter()
+    started = cpu_seconds()
     deadline = started + time_limit
     dyn = Dynamics(model)
     mdp = value_iteration(model, epsilon=min(precision, 1e-6))
@@ -555,13 +584,13 @@ def _solve(model: POMDP, solver: str, time_limit: float, precision: float,
         upper = float(run.upper.values(start[None])[0])
         if history:
             upper = min(upper, history[-1].upper)
-        return Bounds(time.perf_counter() - started, float(np.max(run.lower.vectors @ start)),
+        return Bounds(cpu_seconds() - started, float(np.max(run.lower.vectors @ start)),
                       upper, len(run.lower), len(run.upper), len(history))
 
     now = bounds()
     history.append(now)
     prune_upper = 64
-    while now.gap > precision and time.perf_counter() < deadline:
+    while now.gap > precision and cpu_seconds() < deadline:
         step(run, start, rng, deadline, now.gap)
         if len(run.upper) > prune_upper:
             run.upper.prune()
@@ -574,7 +603,7 @@ def _solve(model: POMDP, solver: str, time_limit: float, precision: float,
     alpha = run.lower.alpha()
     return PointBasedResult(
         lower=alpha.value(start), upper=now.upper, alpha=alpha,
-        seconds=time.perf_counter() - started, history=tuple(history),
+        seconds=cpu_seconds() - started, history=tuple(history),
         solver=solver,
         converged=now.gap <= precision,
     )

@@ -1,0 +1,311 @@
+"""Compiled belief updates for dense models whose transitions factor: the plan and the kernels.
+
+``T[a]`` of a model of independent components is a Kronecker product of small factors (the
+robot model's FP: 2 x 4 x 4 x 2 x 2 states). ``b T[a]`` is then a chain of passes, one per
+group of factors, each a small matrix applied along one axis of ``b`` seen as an
+``(outer, k, inner)`` array: ``S * k`` multiply-adds per pass instead of ``S**2`` in all.
+:func:`plan` groups the factors so that every pass runs on whole machine vectors (the axis
+pass over ``inner`` contiguous numbers, the last one as row updates over ``k``), and takes a
+transition that does not factor as one sparse pass when it is sparse enough. A kernel then
+runs the passes, multiplies by the observation's column and normalizes, one belief at a time
+inside one compiled call (``parallel``: the batch's beliefs spread over the cores).
+
+The model's numbers travel as two flat arrays, ``ints`` and ``floats``, since each array given
+to a compiled function costs about 0.4 us to pass: the single update stays near 1 us.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+#: Pass kinds: along an axis with ``inner`` > 1 (vectorized over inner), along the last axis
+#: (rows of ``k``, vectorized over the factor's row), or one sparse product (no factors).
+AXIS, LAST, SPARSE = 0, 1, 2
+#: A transition that does not factor runs as a sparse pass below this fraction of non-zeros;
+#: above it the caller multiplies with BLAS.
+SPARSE_PASS_DENSITY = 0.1
+#: Numbers in one machine vector (AVX2: 4 doubles): the cost model's unit.
+LANES = 4
+#: An axis pass vectorizes over at least this many contiguous numbers (measured: inner 4
+#: runs about as slowly as scalar code, inner 16 at vector speed).
+VECTOR_INNER = 16
+#: ``ints`` header: A, Z, S, then A + 1 pass offsets (per action), then the passes' fields.
+HEADER = 3
+PASS_FIELDS = 7  # outer, k, inner, kind, first value, end of values, first (l, j) in ints
+# Indices are unsigned in the kernels: a signed index gets a check for negative values that
+# keeps the compiler from vectorizing (measured 3 times slower); these are their constants.
+_0, _1, _2, _H, _F = (np.uint64(v) for v in (0, 1, 2, HEADER, PASS_FIELDS))
+_AXIS, _LAST, _SPARSE = (np.uint64(v) for v in (AXIS, LAST, SPARSE))
+
+
+def kronecker_factors(T: np.ndarray, tol: float = 1e-13) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(F, G)`` with ``kron(F, G) == T`` within ``tol`` entrywise, ``F`` as small as the
+    fewest multiply-adds allow, or None where ``T`` is no such product.
+
+    ``T[i*n + k, j*n + l] = F[i, j] G[k, l]``: with ``(r, c)`` the largest entry, ``F`` is
+    read off the entries ``(i*n + r % n, j*n + c % n)`` and ``G`` off the block of ``(r, c)``;
+    a few hundred entries reject most sizes before the full comparison.
+    """
+    S = T.shape[0]
+    r, c = np.unravel_index(np.argmax(T), T.shape)
+    probe = np.random.default_rng(0).integers(S, size=(2, 256))
+    sizes = sorted((m for m in range(2, S) if S % m == 0), key=lambda m: (m + S // m, m))
+    for m in sizes:
+        n = S // m
+        F = T[r % n::n, c % n::n] / T[r, c]
+        G = T[(r // n) * n:(r // n + 1) * n, (c // n) * n:(c // n + 1) * n]
+        rows, cols = probe
+        guess = F[rows // n, cols // n] * G[rows % n, cols % n]
+        if np.abs(guess - T[rows, cols]).max() > tol:
+            continue
+        if np.abs(np.kron(F, G) - T).max() <= tol:
+            return np.ascontiguousarray(F), np.ascontiguousarray(G)
+    return None
+
+
+def kronecker_chain(T: np.ndarray, tol: float = 1e-13) -> list[np.ndarray]:
+    """Factors ``[F1, ..., Fm]`` with ``kron(F1, ..., Fm) == T`` within ``tol``, as many as
+    :func:`kronecker_factors` finds splitting again and again; ``[T]`` where none."""
+    found = kronecker_factors(T)
+    if found is None:
+        return [T]
+    chain = kronecker_chain(found[0]) + kronecker_chain(found[1])
+    # Each factor scaled to rows of sum 1 where it has such rows (the product's scale goes to
+    # the last), so that a factor that changes nothing is exactly the identity.
+    for i, f in enumerate(chain[:-1]):
+        scale = f[0].sum()
+        if not scale > 0:
+            continue
+        chain[i], chain[-1] = f / scale, chain[-1] * scale
+        if np.abs(chain[i] - np.eye(len(f))).max() <= tol:
+            chain[i] = np.eye(len(f))
+    product = chain[0]
+    for f in chain[1:]:
+        product = np.kron(product, f)
+    return chain if np.abs(product - T).max() <= tol else [T]
+
+
+@dataclass(frozen=True)
+class Pass:
+    """``y[o, j, i] = sum_l f[l, j] x[o, l, i]`` for ``x`` seen as ``(outer, k, inner)``."""
+
+    outer: int
+    factor: np.ndarray
+    inner: int
+    kind: int
+
+    @property
+    def cost(self) -> float:
+        """Machine-vector operations (the cost model :func:`plan` minimizes): an axis pass
+        over fewer than ``VECTOR_INNER`` numbers runs scalar; the last pass is a BLAS product
+        in a batch."""
+        k = len(self.factor)
+        if self.kind == SPARSE:
+            return 2.0 * np.count_nonzero(self.factor)
+        if self.kind == LAST:
+            return self.outer * k * k / (2 * LANES)
+        nnz = np.count_nonzero(self.factor)
+        if self.inner < VECTOR_INNER:
+            return self.outer * nnz * self.inner
+        return self.outer * nnz * self.inner / LANES + 2 * self.outer * k
+
+
+def plan(T: np.ndarray) -> list[Pass] | None:
+    """The passes that compute ``b T`` cheapest (factors that are identities need none), or
+    None where plain BLAS is cheaper (a dense transition without factors)."""
+    S = len(T)
+    chain = kronecker_chain(T)
+    if len(chain) == 1:
+        if np.count_nonzero(T) > SPARSE_PASS_DENSITY * S * S:
+            return None
+        return [Pass(1, T, 1, SPARSE)]
+    best: list[Pass] | None = None
+    for cuts in itertools.product((False, True), repeat=len(chain) - 1):
+        groups, current = [], chain[0]
+        for cut, f in zip(cuts, chain[1:], strict=True):
+            if cut:
+                groups.append(current)
+                current = f
+            else:
+                current = np.kron(current, f)
+        groups.append(current)
+        passes, outer = [], 1
+        for g in groups:
+            inner = S // (outer * len(g))
+            if not np.array_equal(g, np.eye(len(g))):
+                passes.append(Pass(outer, g, inner, LAST if inner == 1 else AXIS))
+            outer *= len(g)
+        if best is None or sum(p.cost for p in passes) < sum(p.cost for p in best):
+            best = passes
+    return best
+
+
+def pack(plans: list[list[Pass] | None], columns: np.ndarray, num_observations: int
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """The plans of every action and the observation columns as ``(ints, floats)``.
+
+    ``ints``: ``A, Z, S``; ``A + 1`` offsets into the passes (an action without a plan has
+    none); per pass ``outer, k, inner, kind, first, end``; then the entries' ``l`` and ``j``.
+    ``floats``: the columns ``(A * Z, S)``, then the entries' values ``f[l, j]`` (LAST passes:
+    the dense factor row by row, so ``first..end`` are ``k * k`` values and no ``l, j``).
+    """
+    A = len(plans)
+    S = columns.shape[1]
+    passes = [p for ps in plans for p in (ps or [])]
+    offsets = np.cumsum([0] + [len(ps or []) for ps in plans])
+    rows, lj, values = [], [], [columns.ravel()]
+    value_at = columns.size
+    lj_at = HEADER + A + 1 + PASS_FIELDS * len(passes)
+    for p in passes:
+        k = len(p.factor)
+        if p.kind == LAST:
+            entries = p.factor.ravel()
+            l = j = np.zeros(0, dtype=np.int64)  # the factor is dense, row by row
+        else:
+            l, j = np.nonzero(p.factor)
+            order = np.lexsort((l, j))  # by output index: each output's sum in one place
+            l, j = l[order], j[order]
+            entries = p.factor[l, j]
+        rows.append((p.outer, k, p.inner, p.kind, value_at, value_at + len(entries), lj_at))
+        lj.append(np.stack([l, j], axis=1).ravel())
+        values.append(entries)
+        value_at += len(entries)
+        lj_at += 2 * len(l)
+    ints = np.concatenate([[A, num_observations, S], offsets,
+                           np.array(rows, dtype=np.int64).ravel(), *lj]).astype(np.uint64)
+    return ints, np.concatenate(values)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _passes(source, at, ints, floats, first, end, x, y, out, out_at):  # pragma: no cover
+    """Passes ``first..end`` of the table on the belief ``source[at:at + S]``, into
+    ``out[out_at:out_at + S]``, with ``x`` and ``y`` (size S) as work space (a copy where
+    there are none)."""
+    S = ints[_2]
+    if first == end:
+        for s in range(S):
+            out[out_at + s] = source[at + s]
+        return
+    for p in range(first, end):
+        row = _H + ints[_0] + _1 + _F * p
+        outer, k, inner, kind = ints[row], ints[row + _1], ints[row + _2], ints[row + _H]
+        e0, e1, lj = ints[row + np.uint64(4)], ints[row + np.uint64(5)], ints[row + np.uint64(6)]
+        if p == end - _1:
+            target, base = out, out_at
+        else:
+            target, base = (x, _0) if (end - _1 - p) % _2 == _1 else (y, _0)
+        for s in range(S):
+            target[base + s] = 0.0
+        if kind == _LAST:  # y[o, :] += x[o, l] * f[l, :]
+            for o in range(outer):
+                row_in, row_out = at + o * k, base + o * k
+                for l in range(k):
+                    c = source[row_in + l]
+                    if c != 0.0:
+                        f = e0 + l * k
+                        for j in range(k):
+                            target[row_out + j] += c * floats[f + j]
+        else:  # AXIS, or SPARSE with outer = inner = 1: y[o, j, :] += f[l, j] x[o, l, :]
+            span = k * inner
+            for o in range(outer):
+                block_in, block_out = at + o * span, base + o * span
+                for e in range(e1 - e0):
+                    v = floats[e0 + e]
+                    src = block_in + ints[lj + _2 * e] * inner
+                    dst = block_out + ints[lj + _2 * e + _1] * inner
+                    for i in range(inner):
+                        target[dst + i] += v * source[src + i]
+        source, at = target, base
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _observe(out, at, floats, column, S):  # pragma: no cover (compiled)
+    """``out[at:at + S] *= floats[column:column + S]``, normalized; the sum before
+    normalizing (not positive and finite: ``out`` keeps the unnormalized product)."""
+    total = 0.0
+    for s in range(S):
+        v = out[at + s] * floats[column + s]
+        out[at + s] = v
+        total += v
+    if total > 0.0 and total < np.inf:
+        scale = 1.0 / total
+        for s in range(S):
+            out[at + s] *= scale
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
+def update_one(belief, a, z, ints, floats, out):  # pragma: no cover (compiled)
+    """Eq. 6 for one belief into ``out``: the observation's probability (0 or not finite where
+    the update failed), or -1 where ``a`` has no passes, -2 for an index out of range."""
+    A, Z, S = ints[0], ints[1], ints[2]
+    if a < 0 or a >= A or z < 0 or z >= Z or belief.shape[0] != S or out.shape[0] != S:
+        return -2.0
+    ua, uz = np.uint64(a), np.uint64(z)
+    first, end = ints[_H + ua], ints[_H + ua + _1]
+    if first == end:
+        return -1.0
+    work = np.empty(2 * S)
+    _passes(belief, _0, ints, floats, first, end, work[:S], work[S:], out, _0)
+    return _observe(out, _0, floats, (ua * Z + uz) * S, S)
+
+
+def _update_group(source, source_rows, a, observations, skip_last, observe, ints, floats, out,
+                 out_rows, status, chunks):  # pragma: no cover (compiled)
+    """Eq. 6 for beliefs of one action ``a``: ``source[source_rows[k]]`` (the beliefs, or
+    their products with the last pass where ``skip_last``) into ``out[out_rows[k]]``, the
+    observation ``observations[k]``; ``status[k]`` 0 done, 1 failed (impossible or not
+    finite: the caller explains). Action ``a`` without passes: ``source`` holds the
+    predictions. Not ``observe``: the predictions only. The group's beliefs go to the threads
+    in ``chunks`` chunks."""
+    Z, S = ints[1], ints[2]
+    ua = np.uint64(a)
+    first, end = ints[_H + ua], ints[_H + ua + _1]
+    if skip_last and end > first:
+        end -= _1
+    K = source_rows.shape[0]
+    flat_in, flat_out = source.ravel(), out.ravel()
+    for c in numba.prange(chunks):
+        work = np.empty(2 * S)
+        x, y = work[:S], work[S:]
+        for k in range(c * K // chunks, (c + 1) * K // chunks):
+            at, out_at = np.uint64(source_rows[k]) * S, np.uint64(out_rows[k]) * S
+            _passes(flat_in, at, ints, floats, first, end, x, y, flat_out, out_at)
+            if not observe:
+                continue
+            total = _observe(flat_out, out_at, floats, (ua * Z + np.uint64(observations[k])) * S,
+                             S)
+            status[k] = 0 if total > 0.0 and total < np.inf else 1
+
+
+#: The group update compiled twice: spread over the cores, and in the calling thread for small
+#: groups (waking the threads costs more than a few beliefs take; on a loaded machine, much more).
+update_group = numba.njit(cache=True, nogil=True, parallel=True)(_update_group)
+update_group_serial = numba.njit(cache=True, nogil=True)(_update_group)
+#: Groups of fewer beliefs than this run in the calling thread.
+PARALLEL_GROUP = 512
+
+
+@numba.njit(cache=True, nogil=True)
+def group_by_action(actions, observations, A, Z):  # pragma: no cover (compiled)
+    """``(order, bounds)``: the rows of each action ``a`` are ``order[bounds[a]:bounds[a+1]]``
+    in their order; ``bounds[0] = -1`` where an action or an observation is out of range."""
+    B = actions.shape[0]
+    bounds = np.zeros(A + 1, dtype=np.int64)
+    order = np.empty(B, dtype=np.int64)
+    for i in range(B):
+        if actions[i] < 0 or actions[i] >= A or observations[i] < 0 or observations[i] >= Z:
+            bounds[0] = -1
+            return order, bounds
+        bounds[actions[i] + 1] += 1
+    for a in range(A):
+        bounds[a + 1] += bounds[a]
+    at = bounds[:-1].copy()
+    for i in range(B):
+        order[at[actions[i]]] = i
+        at[actions[i]] += 1
+    return order, bounds
