@@ -1,11 +1,14 @@
 """Speed of the exact belief update (eq. 6) and of the decisors on the paper's robot model.
 
-Prints two tables. Beliefs: the single update (goal: median 10 us or less, the Python call
-included) and batched updates (goal: 2,000,000 beliefs/s or more at batch 4096), each with its
-ratio against a plain numpy baseline run in the same process: ``x = b @ T[a] * O[a][:, z]``,
-``x / x.sum()``, one belief at a time. The batch holds beliefs, actions and observations as they
-occur: robot episodes run under MLS, half from the nominal state, half from a random one. A
-second batch is all FP (the action with 16 observations). Decisors:
+Prints two tables. Beliefs: the single update (goal: median 2 us or less, the Python call
+included) and batched updates (goal: 10,000,000 beliefs/s or more at batch 4096 on two cores),
+each with its ratio against a plain numpy baseline run in the same process: ``x = b @ T[a] *
+O[a][:, z]``, ``x / x.sum()``, one belief at a time; and against the previous kernel
+(:class:`KroneckerBlas`: one Kronecker split ``kron(F, G)`` of each ``T[a]`` applied as two
+numpy/BLAS products per action group, then a compiled observe-and-normalize pass), run turn by
+turn with the others so that load weighs on all alike. The batch holds beliefs, actions and
+observations as they occur: robot episodes run under MLS, half from the nominal state, half from
+a random one. A second batch is all FP (the action with 16 observations). Decisors:
 ``decide_batch`` on 10,000 beliefs, against the same decisor's ``decide`` one belief at a time.
 
     .venv/bin/python benchmarks/bench_belief.py
@@ -18,17 +21,67 @@ import statistics
 import time
 from collections.abc import Callable
 
+import numba
 import numpy as np
 
-from vigia.belief import BeliefUpdater
+from vigia.belief import BeliefUpdater, kronecker_factors
 from vigia.decision import STRATEGIES, make_decisor
 from vigia.formats import load_model
 from vigia.model import POMDP
 from vigia.solvers.mdp import value_iteration
 
 BATCH = 4096
-SINGLE_GOAL_US = 10.0
-BATCH_GOAL = 2_000_000
+SINGLE_GOAL_US = 2.0
+BATCH_GOAL = 10_000_000
+
+
+@numba.njit(cache=True, nogil=True)
+def _observe_rows(predicted, columns, column_of, rows, out):  # pragma: no cover (compiled)
+    for k in range(predicted.shape[0]):
+        column = columns[column_of[k]]
+        total = 0.0
+        for s in range(predicted.shape[1]):
+            total += predicted[k, s] * column[s]
+        scale = 1.0 / total
+        for s in range(predicted.shape[1]):
+            out[rows[k], s] = predicted[k, s] * column[s] * scale
+
+
+class KroneckerBlas:
+    """The previous batch kernel (vigia before the compiled passes), as the baseline: per
+    action group, ``beliefs @ kron(F, G)`` as ``(B, m, n) @ G`` then ``F^T @ ...`` (numpy
+    matmul), then one compiled pass that observes and normalizes each row."""
+
+    def __init__(self, model: POMDP) -> None:
+        self.T = [model.dense_T(a) for a in range(model.num_actions)]
+        self.factors = []
+        for T in self.T:
+            found = kronecker_factors(T)
+            if found is not None and 4 * sum(len(f) for f in found) > len(T):
+                found = None
+            self.factors.append(None if found is None else (np.ascontiguousarray(found[0].T),
+                                                            found[1]))
+        self.columns = np.ascontiguousarray(
+            np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]))
+        self.Z = model.num_observations
+
+    def update_batch(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray
+                     ) -> np.ndarray:
+        out = np.empty(beliefs.shape)
+        order = np.argsort(actions, kind="stable")
+        bounds = np.r_[0, np.cumsum(np.bincount(actions, minlength=len(self.T)))]
+        for a in np.flatnonzero(np.diff(bounds)):
+            rows = order[bounds[a]:bounds[a + 1]]
+            chosen = beliefs if rows.size == len(beliefs) else beliefs[rows]
+            if self.factors[a] is None:
+                predicted = chosen @ self.T[a]
+            else:
+                Ft, G = self.factors[a]
+                m, n = len(Ft), len(G)
+                inner = np.matmul(chosen.reshape(-1, m, n), G)
+                predicted = np.matmul(Ft, inner).reshape(len(rows), -1)
+            _observe_rows(predicted, self.columns, a * self.Z + observations[rows], rows, out)
+        return out
 
 
 def per_call(fn: Callable[[], object], number: int, repeat: int) -> list[float]:
@@ -104,11 +157,14 @@ def main() -> None:
                                                      strict=True)])
     np.testing.assert_allclose(updater.update_batch(beliefs, actions, observations), exact,
                                rtol=1e-12, atol=1e-300)
+    old = KroneckerBlas(model)
+    np.testing.assert_allclose(old.update_batch(beliefs, actions, observations), exact,
+                               rtol=1e-12, atol=1e-300)
 
     print(f"robot model: {model.num_states} states, {model.num_actions} actions, "
           f"{model.num_observations} observations; {os.cpu_count()} cores, load "
-          f"{os.getloadavg()[0]:.2f}, OPENBLAS_NUM_THREADS="
-          f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
+          f"{os.getloadavg()[0]:.2f}, {numba.get_num_threads()} numba threads, "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
     if os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5:
         print("note: other processes load the machine, so the rates below are lower and "
               "vary; compare the ratios, which are measured turn by turn")
@@ -117,32 +173,39 @@ def main() -> None:
     print(f"occurring batch: actions {mix}, {len(set(zip(actions, observations, strict=True)))} "
           "(action, observation) pairs")
     print()
-    per = {"single": 1, "numpy single": 1, "mix": BATCH, "FP": BATCH, "numpy loop": 256}
+    per = {"single": 1, "numpy single": 1, "mix": BATCH, "FP": BATCH, "old mix": BATCH,
+           "old FP": BATCH, "numpy loop": 256}
     times = interleaved({
         "single": (lambda: updater.update(b, a, z), 2000),
         "numpy single": (lambda: baseline(b, a, z), 2000),
         "mix": (lambda: updater.update_batch(beliefs, actions, observations), 10),
         "FP": (lambda: updater.update_batch(beliefs, fp_only, fp_obs), 10),
+        "old mix": (lambda: old.update_batch(beliefs, actions, observations), 10),
+        "old FP": (lambda: old.update_batch(beliefs, fp_only, fp_obs), 10),
         "numpy loop": (lambda: [baseline(*row) for row in zip(
             beliefs[:256], actions[:256], observations[:256], strict=True)], 2),
     }, repeat=15)
     median = {k: statistics.median(v) / per[k] for k, v in times.items()}
     best = {k: min(v) / per[k] for k, v in times.items()}
-    print(f"{'belief update (per belief)':34s} {'median':>10s} {'best':>10s} {'rate':>13s} "
-          f"{'vs numpy':>9s} {'goal':>6s}")
-    rows = (("single (Python call included)", "single", "numpy single"),
-            ("numpy: b @ T[a] * O[a][:, z], norm.", "numpy single", "numpy single"),
-            ("batch 4096, occurring mix", "mix", "numpy loop"),
-            ("batch 4096, all FP", "FP", "numpy loop"),
-            ("numpy, one belief at a time", "numpy loop", "numpy loop"))
-    for label, key, base in rows:
+    print(f"{'belief update (per belief)':36s} {'median':>10s} {'best':>10s} {'rate':>13s} "
+          f"{'vs numpy':>9s} {'vs old':>7s} {'goal':>6s}")
+    rows = (("single (Python call included)", "single", "numpy single", None),
+            ("numpy: b @ T[a] * O[a][:, z], norm.", "numpy single", "numpy single", None),
+            ("batch 4096, occurring mix", "mix", "numpy loop", "old mix"),
+            ("batch 4096, all FP", "FP", "numpy loop", "old FP"),
+            ("old kernel, occurring mix", "old mix", "numpy loop", "old mix"),
+            ("old kernel, all FP", "old FP", "numpy loop", "old FP"),
+            ("numpy, one belief at a time", "numpy loop", "numpy loop", None))
+    for label, key, base, previous in rows:
         goal = ""
         if key == "single":
             goal = "met" if median[key] * 1e6 <= SINGLE_GOAL_US else "MISSED"
         elif key in ("mix", "FP"):
             goal = "met" if 1 / median[key] >= BATCH_GOAL else "MISSED"
-        print(f"{label:34s} {median[key] * 1e6:7.3f} us {best[key] * 1e6:7.3f} us "
-              f"{1 / median[key]:10,.0f}/s {median[base] / median[key]:8.2f}x {goal:>6s}")
+        vs_old = "" if previous is None else f"{median[previous] / median[key]:6.2f}x"
+        print(f"{label:36s} {median[key] * 1e6:7.3f} us {best[key] * 1e6:7.3f} us "
+              f"{1 / median[key]:10,.0f}/s {median[base] / median[key]:8.2f}x {vs_old:>7s} "
+              f"{goal:>6s}")
     print()
     mdp = value_iteration(model)
     many = np.concatenate([beliefs, beliefs, beliefs])[:10_000]
