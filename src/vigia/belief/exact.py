@@ -147,26 +147,47 @@ class BeliefUpdater:
             total = update_one(belief, action, observation, self._ints, self._floats, out)
             if 0.0 < total < np.inf:
                 return out
+        posterior, impossible = self.update_or_predict(belief, action, observation)
+        if impossible is not None:
+            self._impossible(impossible)
+        return posterior
+
+    def update_or_predict(self, belief: np.ndarray, action: int | str,
+                          observation: int | str) -> tuple[np.ndarray, str | None]:
+        """The posterior (eq. 6) and ``None``; or, where the observation has probability 0
+        under the belief, the predicted belief ``b T[a]`` and why, whatever ``on_impossible``
+        says. The supervisor's step reports the why; nothing is raised or warned."""
         a, z = self._action(action), self._observation(observation)
         belief = self._beliefs(belief, 1)
-        out = self.update_batch(belief[None], np.array([a]), np.array([z]), _row=None)[0]
-        return out
+        out = np.empty(self.num_states)
+        total = update_one(belief, a, z, self._ints, self._floats, out)
+        if total == -1.0:  # no passes for a: a BLAS or sparse product first
+            row = np.zeros(1, dtype=np.int64)
+            status = self._group(belief[None], row, a, np.array([z]), out[None], row)
+            total = 1.0 if status[0] == 0 else 0.0
+        if 0.0 < total < np.inf:
+            return out, None
+        if not np.all(np.isfinite(belief)):
+            raise VigiaError("belief has non-finite entries: " + repr(belief[:8]))
+        return self.predict(belief, a), self._why_impossible(belief, a, z)
 
-    def _impossible(self, belief: np.ndarray, a: int, z: int, row: int | None = None
-                    ) -> np.ndarray:
+    def _why_impossible(self, belief: np.ndarray, a: int, z: int, row: int | None = None
+                        ) -> str:
         model = self.model
         which = "the belief" if row is None else f"belief {row} of the batch"
-        what = (f"observation {model.observations[z]!r} has probability 0 after action "
+        return (f"observation {model.observations[z]!r} has probability 0 after action "
                 f"{model.actions[a]!r} from {which} [{describe_belief(model, belief)}]")
+
+    def _impossible(self, what: str) -> None:
+        """Raise or warn, as ``on_impossible`` says, for the impossible observation ``what``."""
         if self.on_impossible == "raise":
             raise ImpossibleObservationError(
-                f"{model.source}: {what}; the model says it cannot happen: check the observation "
-                "source and the model's observation probabilities, or update with "
+                f"{self.model.source}: {what}; the model says it cannot happen: check the "
+                "observation source and the model's observation probabilities, or update with "
                 "on_impossible='predict' to keep the predicted belief"
             )
         warnings.warn(f"{what}; keeping the predicted belief", ImpossibleObservationWarning,
-                      stacklevel=4)
-        return self.predict(belief, a)
+                      stacklevel=3)
 
     # -- a batch ---------------------------------------------------------------------------
 
@@ -223,8 +244,8 @@ class BeliefUpdater:
             out, out_rows, status, min(n, 8 * numba.get_num_threads()) if parallel else 1)
         return status
 
-    def update_batch(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray,
-                     *, _row: int | None = 0) -> np.ndarray:
+    def update_batch(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray
+                     ) -> np.ndarray:
         """Posterior beliefs ``(B, S)`` for beliefs ``(B, S)``, actions ``(B,)`` and
         observations ``(B,)`` (indices); row ``i`` equals ``update(beliefs[i], ...)``."""
         beliefs = self._beliefs(beliefs, 2)
@@ -246,8 +267,8 @@ class BeliefUpdater:
             failed.extend(rows[status != 0])
         for i in sorted(failed):
             if not np.all(np.isfinite(beliefs[i])):
-                which = "belief" if _row is None else f"belief {i} of the batch"
-                raise VigiaError(f"{which} has non-finite entries: {beliefs[i][:8]!r}")
-            out[i] = self._impossible(beliefs[i], int(actions[i]), int(observations[i]),
-                                      None if _row is None else i)
+                raise VigiaError(f"belief {i} of the batch has non-finite entries")
+            a, z = int(actions[i]), int(observations[i])
+            self._impossible(self._why_impossible(beliefs[i], a, z, i))
+            out[i] = self.predict(beliefs[i], a)
         return out

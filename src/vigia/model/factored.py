@@ -17,6 +17,7 @@ mixed-radix with the first component least significant, so index 0 is ``nominal`
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -182,11 +183,11 @@ class FactoredModel:
 
     @property
     def num_states(self) -> int:
-        return int(np.prod([len(c.values) for c in self.components]))
+        return math.prod(len(c.values) for c in self.components)  # np.prod overflows at 2^63
 
     @property
     def num_observations(self) -> int:
-        return int(np.prod([len(c.values) for c in self.observation_components]))
+        return math.prod(len(c.values) for c in self.observation_components)
 
     def flat_numbers(self) -> int:
         """How many numbers the flat model's ``T`` and ``O`` hold: ``S*A*S + S*A*Z``."""
@@ -398,21 +399,18 @@ def _reward_rules(tables: Sequence[np.ndarray]) -> RewardRules:
     """
     rows: list[tuple[int, int, int, int, float]] = []
     for a, R in enumerate(tables):
-        common = _mode(R.ravel())
+        values = np.unique(R)  # sorted: ties of the mode go to the smallest value
+        counts = np.stack([np.equal(R, v).sum(axis=1) for v in values], axis=1)  # (S, values)
+        common = float(values[np.argmax(counts.sum(axis=0))])
+        bases = values[np.argmax(counts, axis=1)]
         if common != 0.0:
             rows.append((a, WILDCARD, WILDCARD, WILDCARD, common))
-        for s, row in enumerate(R):
-            base = _mode(row)
+        for s, (row, base) in enumerate(zip(R, bases, strict=True)):
             if base != common:
-                rows.append((a, s, WILDCARD, WILDCARD, base))
+                rows.append((a, s, WILDCARD, WILDCARD, float(base)))
             for s2 in np.flatnonzero(row != base):
                 rows.append((a, s, int(s2), WILDCARD, float(row[s2])))
     return RewardRules.from_rows(rows)
-
-
-def _mode(values: np.ndarray) -> float:
-    unique, counts = np.unique(values, return_counts=True)
-    return float(unique[np.argmax(counts)])
 
 
 def distribution_problem(p: np.ndarray) -> str | None:
