@@ -19,6 +19,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "bench": ("irsim", "yaml"),
     "ros": ("rosbags",),
     "plot": ("matplotlib",),
+    "sweep": ("joblib", "ray", "dask"),
 }
 
 
