@@ -11,6 +11,7 @@ import pytest
 
 from vigia.decision import solved_decisor
 from vigia.formats.factored import parse_factored
+from vigia.formats.numbers import model_numbers
 from vigia.learn import LearnError, fit, fitted_text, from_trajectories
 from vigia.learn.data import from_records
 from vigia.learn.em import dense_tables, expectations
@@ -106,6 +107,10 @@ def test_the_fitted_file_reads_back_to_the_fitted_model(robot, simulated):
     assert f"(prior {first.prior:.6g}) from {first.events:.1f} of {first.trials:.1f}" in text
     for n in result.undetermined:
         assert f"#   {n.name}\n" in text and n.value == n.prior
+    # each fitted number has the name the file's numbers have (vigia.formats.numbers)
+    named = {m.name: m.value for m in model_numbers(text)}
+    for n in result.numbers:
+        assert named[n.name] == pytest.approx(n.value, rel=1e-12), n.name
     assert result.undetermined and len(result.undetermined) < len(result.numbers)
 
 
@@ -166,7 +171,7 @@ def test_vigia_learn_writes_the_fitted_file_and_json(robot, tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert report["runs"] == 4 and report["held_out"]["runs"] == 1
     assert report["held_out"]["loglik_fitted"] > report["held_out"]["loglik_prior"]
-    leak = next(n for n in report["numbers"] if n["name"] == "observation EPM : FP : leak")
+    leak = next(n for n in report["numbers"] if n["name"] == "observation EPM FP leak")
     assert leak["value"] < leak["prior"]  # EPM fired only where NNP was truly active
     assert parse_factored(out.read_text(), str(out)).actions == robot.actions
     assert main(["learn", str(tmp_path / "nothing.jsonl")]) == 2

@@ -119,10 +119,13 @@ def dump_factored(model: FactoredModel, *, header: Sequence[str] = (),
         head = _head(t.actions, "given", t.given)
         out.append(noted(f"transition: {t.component} : {head} : {_law(t.table)}",
                          "transition", i))
+    binary = {c.name: c.is_binary for c in model.observation_components}
     for i, o in enumerate(model.observations):
         if isinstance(o.law, NoisyOr):
             law = f"noisy-or leak {o.law.leak!r}" + "".join(
                 f" {cause} {p!r}" for cause, p in o.law.causes)
+        elif binary.get(o.component) and o.law.shape == (2,) and o.law[0] == 1.0 - o.law[1]:
+            law = repr(float(o.law[1]))  # P(fires), as hand-written files give it
         else:
             law = _numbers(o.law)
         out.append(noted(f"observation: {o.component} : "

@@ -14,10 +14,9 @@ def fitted_text(fit: Fit, sources: str = "") -> str:
     the header lists the numbers the data left undetermined (at the prior)."""
     notes: dict[tuple[str, int], list[str]] = defaultdict(list)
     for n in fit.numbers:
-        part = n.name.rsplit(" : ", 1)[1]
         status = "" if n.determined else "  UNDETERMINED: left at the prior"
         notes[(n.kind, n.rule)].append(
-            f"{part}: {n.value:.6g} (prior {n.prior:.6g}) from {n.events:.1f} of {n.trials:.1f} "
+            f"{n.part}: {n.value:.6g} (prior {n.prior:.6g}) from {n.events:.1f} of {n.trials:.1f} "
             f"expected steps{status}")
     undetermined = fit.undetermined
     header = [

@@ -32,7 +32,10 @@ class Number:
     expected count of steps in which it could have happened.
     """
 
+    #: As :mod:`vigia.formats.numbers` names it in the file: ``transition NNP FP arise``.
     name: str
+    #: The word for it within its rule: ``arise``, ``leak``, a cause, ``fires``, ``to 2``.
+    part: str
     kind: str  # "transition" | "observation"
     rule: int  # index into the model's transitions or observations
     prior: float
@@ -64,10 +67,12 @@ def _free(p: np.ndarray) -> bool:
     return int(np.count_nonzero(p)) >= 2
 
 
-def _rule_label(rule: TransitionRule | ObservationRule, actions: tuple[str, ...] | None) -> str:
-    names = "*" if actions is None else " ".join(actions)
+def _head(kind: str, rule: TransitionRule | ObservationRule) -> str:
+    """A rule's statement head as :mod:`vigia.formats.numbers` names it (``transition RT FP
+    given PP``), so that a fitted number and a swept one share their name."""
+    names = "*" if rule.actions is None else " ".join(rule.actions)
     given = f" given {' '.join(map(str, rule.given))}" if rule.given else ""
-    return f"{rule.component} : {names}{given}"
+    return f"{kind} {rule.component} {names}{given}"
 
 
 class Structure:
@@ -221,7 +226,7 @@ class Structure:
         out: list[Number] = []
         for i, (rule, p0, c) in enumerate(zip(model.transitions, prior.transitions,
                                               counts.transitions, strict=True)):
-            label = _rule_label(rule, rule.actions)
+            head = _head("transition", rule)
             comp = model.components[self.component_of[i]]
             rows = [(None, p0.table, rule.table, c)] if rule.table.ndim == 1 else \
                 [(v, p0.table[v], rule.table[v], c[v]) for v in range(len(rule.table))]
@@ -235,13 +240,13 @@ class Structure:
                     if comp.is_binary and v is not None:
                         part = "arise" if v == 0 else "clear"
                     elif v is None:
-                        part = f"to {comp.values[w]}"
+                        part = f"to {w + 1}"
                     else:
-                        part = f"{comp.values[v]} -> {comp.values[w]}"
-                    out.append(Number(f"transition {label} : {part}", "transition", i,
+                        part = str(v * len(row) + w + 1)
+                    out.append(Number(f"{head} {part}", part, "transition", i,
                                       float(prow[w]), float(row[w]), float(crow[w]), total))
         for i, (rule, p0) in enumerate(zip(model.observations, prior.observations, strict=True)):
-            label = _rule_label(rule, rule.actions)
+            head = _head("observation", rule)
             if isinstance(rule.law, NoisyOr):
                 assert isinstance(p0.law, NoisyOr)
                 c = counts.noisy[i]
@@ -251,7 +256,7 @@ class Structure:
                            zip(p0.law.causes, rule.law.causes, strict=True)]]
                 for (part, q, v), (e, t) in zip(terms, c, strict=True):
                     if 0.0 < q < 1.0:
-                        out.append(Number(f"observation {label} : {part}", "observation", i,
+                        out.append(Number(f"{head} {part}", part, "observation", i,
                                           float(q), float(v), float(e), float(t)))
             else:
                 c = counts.tables[i]
@@ -262,8 +267,9 @@ class Structure:
                 fired = range(1, len(rule.law)) if comp.is_binary else range(len(rule.law))
                 for w in fired:
                     if p0.law[w] > 0:
-                        part = "fires" if comp.is_binary else comp.values[w]
-                        out.append(Number(f"observation {label} : {part}", "observation", i,
+                        part = "" if comp.is_binary else str(w + 1)
+                        out.append(Number(f"{head} {part}".rstrip(), part or "fires",
+                                          "observation", i,
                                           float(p0.law[w]), float(rule.law[w]),  # type: ignore[index]
                                           float(c[w]), float(c.sum())))
         return out
