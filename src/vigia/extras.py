@@ -20,6 +20,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "bench": ("irsim", "yaml", "joblib"),
     "ros": ("rosbags",),
     "plot": ("matplotlib",),
+    "sweep": ("joblib", "ray", "dask"),
 }
 
 
