@@ -221,7 +221,7 @@ def test_scenario_numbers_are_finite(tmp_path, capsys, edit, message):
     shutil.copy(SCENARIOS / "office.map", tmp_path / "office.map")
     f = write(tmp_path, "n.toml", text.replace(edit[0], edit[1], 1))
     err = cli(capsys, "run", f, "--out", str(tmp_path))
-    assert f"{f}: " in err
+    assert __import__("re").search(rf"{f}:\d+:\d+: ", err), err
     assert __import__("re").search(message, err), err
 
 

@@ -93,9 +93,9 @@ def test_missing_file_and_floor(tmp_path: Path) -> None:
     ('[[faults]]\nkind = "motor"\nat = 1.0\n\n[[faults]]\nkind = "motr"\nat = 2.0\n', ":9:1:",
      "faults[1].kind must be one of motor, kidnap, jump, heading, wrong-way, appear, disappear, "
      "move, got 'motr' (did you mean 'motor'?)"),
-    ("time_limit = inf\n", ":4:1:", "time_limit must be a finite number from 0, got inf"),
-    ("[[obstacles]]\nbox = [0, 0, nan, 1]\n", ":5:1:", "obstacles[0].box must be a list of 4 "
-     "finite numbers"),
+    ("time_limit = inf\n", ":4:14:", "time_limit = inf: expected a finite number"),
+    ("[[obstacles]]\nbox = [0, 0, nan, 1]\n", ":5:14:",
+     "obstacles[0].box[2] = nan: expected a finite number"),
     ('[[faults]]\nkind = "motor"\n', ":4:1:", "faults[0] needs exactly one trigger of at, near, "
      "after_task, after_recovery, got none"),
     ('[[faults]]\nkind = "motor"\nat = 1\nnear = "b"\n', ":7:1:", "got at, near"),

@@ -251,8 +251,26 @@ def parse_toml(text: str, source: str) -> dict[str, Any]:
                               f"{_TOML_AT.sub('', message)}") from None
     problem = _problem(table)
     if problem is not None:
-        raise ConfigError(f"{source}: {problem[0]}: expected {problem[1]}")
+        raise ConfigError(f"{source}{_where(text, problem[0])}: {problem[0]}: expected "
+                          f"{problem[1]}")
     return table
+
+
+_NON_FINITE = re.compile(r"(?<![\w.\"'])[+-]?(?:inf|nan)(?![\w.])")
+_LONG_INT = re.compile(r"(?<![\w.])[+-]?\d[\d_]{18,}(?![\w.])")
+
+
+def _where(text: str, found: str) -> str:
+    """``:LINE:COL`` of the first literal in ``text`` like the one ``found`` names (inf or nan,
+    or a long integer), or ``""`` when none is seen (the value is then named by its key)."""
+    value = found.rpartition(" = ")[2]
+    pattern = _NON_FINITE if value.lstrip("+-") in ("inf", "nan") else _LONG_INT
+    for number, line in enumerate(text.splitlines(), 1):
+        code = line.split("#", 1)[0]
+        hit = pattern.search(code)
+        if hit:
+            return f":{number}:{hit.start() + 1}"
+    return ""
 
 
 def parse_json(text: str, source: str) -> Any:
