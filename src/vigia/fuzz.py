@@ -270,8 +270,9 @@ def fuzz_one(target: Target, data: bytes, folder: Path) -> tuple[str, float, str
 
 def run(inputs: int | None = None, seconds: float | None = None, seed: int = 0,
         only: list[str] | None = None, log: Callable[[str], None] | None = None) -> Result:
-    """Fuzz every reader (or those named in ``only``) in turn until ``inputs`` inputs or
-    ``seconds`` have passed; reproducible from ``seed``."""
+    """Fuzz every reader (or those named in ``only``), each for an equal share of the time (a
+    cheap reader gets more inputs), until ``inputs`` inputs or ``seconds`` have passed; the
+    inputs are reproducible from ``seed``, their order follows the measured times."""
     rng = np.random.default_rng(seed)
     result = Result()
     start = time.perf_counter()
@@ -288,12 +289,14 @@ def run(inputs: int | None = None, seconds: float | None = None, seed: int = 0,
                 if outcome != "ok":
                     result.defects.append((t.name, f"seed:{outcome}", s, where))
         n = 0
+        spent = dict.fromkeys((t.name for t in chosen), 0.0)
         while ((inputs is None or n < inputs)
                and (seconds is None or time.perf_counter() - start < seconds)):
-            t = chosen[n % len(chosen)]
+            t = min(chosen, key=lambda c: spent[c.name])  # each reader gets equal time
             base = t.seeds[int(rng.integers(0, len(t.seeds)))]
             data = mutate(base, rng, pool)
             outcome, took, where = fuzz_one(t, data, folder / t.name)
+            spent[t.name] += took
             result.counts[t.name][outcome] += 1
             result.slowest[t.name] = max(result.slowest.get(t.name, 0.0), took)
             if outcome.startswith("crash") or outcome == "slow":
