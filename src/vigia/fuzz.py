@@ -32,6 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -334,6 +335,45 @@ def _atheris(only: list[str] | None) -> None:  # pragma: no cover - needs atheri
     atheris.Fuzz()
 
 
+_BEGIN, _END = "<!-- fuzz table: python -m vigia.fuzz --merge ... --doc -->", "<!-- end -->"
+
+
+def merge(reports: list[dict[str, Any]]) -> dict[str, Any]:
+    """Reports of runs in parallel as one: counts and inputs added, the worst times and peaks."""
+    counts: dict[str, Counter[str]] = {}
+    for r in reports:
+        for name, c in r["counts"].items():
+            counts.setdefault(name, Counter()).update(c)
+    return {
+        "runs": len(reports), "inputs": sum(r["inputs"] for r in reports),
+        "seconds": max(r["seconds"] for r in reports),
+        "peak_rss_mib": max(r["peak_rss_mib"] for r in reports),
+        "defects": sum(r["defects"] for r in reports),
+        "slowest": {k: max(r["slowest"].get(k, 0.0) for r in reports) for k in counts},
+        "counts": {k: dict(v) for k, v in counts.items()},
+        "memory_budget": reports[0].get("memory_budget"),
+        "time_budget": reports[0].get("time_budget"),
+    }
+
+
+def report_table(report: dict[str, Any]) -> str:
+    """A report as a markdown table and a line of totals."""
+    result = Result({k: Counter(v) for k, v in report["counts"].items()}, report["slowest"])
+    return (f"{result.table()}\n\n{report['inputs']:,} inputs in {report.get('runs', 1)} "
+            f"run(s) of at most {report['seconds']:.0f} s; the largest process peaked at "
+            f"{report['peak_rss_mib']} MiB resident; {report['defects']} defects; budget "
+            f"VIGIA_MEMORY_BUDGET={report['memory_budget']}, "
+            f"VIGIA_TIME_BUDGET={report['time_budget']}.")
+
+
+def write_doc(path: Path, report: dict[str, Any]) -> None:
+    """Put the report's table into ``path`` between the markers."""
+    text = path.read_text(encoding="utf-8")
+    head, _, rest = text.partition(_BEGIN)
+    _, _, tail = rest.partition(_END)
+    path.write_text(f"{head}{_BEGIN}\n{report_table(report)}\n{_END}{tail}", encoding="utf-8")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m vigia.fuzz", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -344,7 +384,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--report", type=Path, help="write the counts as JSON here")
     parser.add_argument("--defects", type=Path, help="write each defect's input into this folder")
     parser.add_argument("--atheris", action="store_true", help="run under atheris instead")
+    parser.add_argument("--merge", nargs="+", type=Path, metavar="REPORT",
+                        help="add up these --report files (runs in parallel) instead of fuzzing")
+    parser.add_argument("--doc", type=Path, help="write the table into this markdown file, "
+                        f"between {_BEGIN!r} and {_END!r}")
     args = parser.parse_args(argv)
+    if args.merge:
+        report = merge([json.loads(p.read_text()) for p in args.merge])
+        print(report_table(report))
+        if args.doc is not None:
+            write_doc(args.doc, report)
+        return 1 if report["defects"] else 0
     if args.atheris:
         _atheris(args.only)
         return 0
@@ -361,15 +411,17 @@ def main(argv: list[str] | None = None) -> int:
         args.defects.mkdir(parents=True, exist_ok=True)
         for i, (name, outcome, data, _) in enumerate(result.defects):
             (args.defects / f"{i:04d}-{name}-{outcome.replace(':', '-')}").write_bytes(data)
-    if args.report is not None:
-        args.report.write_text(json.dumps({
+    report = {
             "inputs": result.inputs, "seconds": round(result.seconds, 1),
             "peak_rss_mib": round(result.peak_rss / 2**20), "defects": len(result.defects),
             "slowest": {k: round(v, 3) for k, v in result.slowest.items()},
             "counts": {k: dict(v) for k, v in result.counts.items()},
             "memory_budget": os.environ.get("VIGIA_MEMORY_BUDGET"),
-            "time_budget": os.environ.get("VIGIA_TIME_BUDGET"),
-        }, indent=1))
+            "time_budget": os.environ.get("VIGIA_TIME_BUDGET")}
+    if args.report is not None:
+        args.report.write_text(json.dumps(report, indent=1))
+    if args.doc is not None:
+        write_doc(args.doc, report)
     return 1 if result.defects else 0
 
 

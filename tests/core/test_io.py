@@ -54,9 +54,9 @@ def test_the_budget_states_its_numbers_and_reads_the_environment(monkeypatch):
 
 @pytest.mark.parametrize(("text", "message"), [
     ("a = [1,\n x]", r"c.toml:2:2: not valid TOML: Invalid value"),
-    ("t = inf", r"c.toml: t = inf: expected a finite number"),
-    ("[box]\nedge = [0, -inf]", r"c.toml: box.edge\[1\] = -inf: expected a finite number"),
-    ("n = " + "9" * 400, r"c.toml: n = an integer of 400 digits: expected an integer of "
+    ("t = inf", r"c.toml:1:5: t = inf: expected a finite number"),
+    ("[box]\nedge = [0, -inf]", r"c.toml:2:12: box.edge\[1\] = -inf: expected a finite number"),
+    ("n = " + "9" * 400, r"c.toml:1:5: n = an integer of 400 digits: expected an integer of "
                          r"magnitude at most 9223372036854775807"),
     ("n = 18446744073709551616", r"n = 18446744073709551616: expected an integer"),
     ("a = " + "[" * 100_000, r"c.toml: cannot read the TOML file: it nests too deeply"),
