@@ -9,8 +9,9 @@ Each scenario runs with seeds 0..N-1 under each navigator (vigia.bench.report.NA
 success with a 95% Wilson interval, median time to goal, ``[expect]`` clauses, recoveries, false
 alarms on nominal runs, wins and losses per navigator pair with exact p) is printed and written
 into ``--doc`` between the ``bench:begin`` and ``bench:end`` markers. Every run's outcome is
-also written to ``--results`` (JSON lines); ``--merge FILE ...`` builds the table from such files
-(and this run's), so a table can be put together from runs made at different times.
+also written to ``--results`` (JSON lines) as it ends, the runs handed out seed by seed;
+``--merge FILE ...`` builds the table from such files (and this run's; ``--seeds 0`` runs
+nothing), so a table can be put together from runs made at different times or cut short.
 vigia-POLICY acts by alpha vectors solved once here (``--policy-seconds``) or read (``--policy``),
 the same for every worker.
 """
@@ -69,14 +70,17 @@ def main() -> int:
     def progress(done: int, total: int) -> None:
         bar.update(done - bar.n)
 
-    outcomes = run_all(args.navigators, names, range(args.seeds), workers=args.workers,
-                       alpha=alpha, progress=progress)
+    args.results.parent.mkdir(parents=True, exist_ok=True)
+    with args.results.open("w", encoding="utf-8") as results:  # each run as it ends
+
+        def keep(outcome: Outcome) -> None:
+            results.write(json.dumps(dataclasses.asdict(outcome)) + "\n")
+            results.flush()
+
+        outcomes = run_all(args.navigators, names, range(args.seeds), workers=args.workers,
+                           alpha=alpha, progress=progress, sink=keep)
     bar.close()
     wall = time.perf_counter() - wall
-    if outcomes:
-        args.results.parent.mkdir(parents=True, exist_ok=True)
-        args.results.write_text("".join(json.dumps(dataclasses.asdict(o)) + "\n"
-                                        for o in outcomes), encoding="utf-8")
     merged = {(o.navigator, o.scenario, o.seed): o
               for path in args.merge for o in _read(path)}
     merged.update({(o.navigator, o.scenario, o.seed): o for o in outcomes})

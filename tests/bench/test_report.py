@@ -61,9 +61,12 @@ def test_any_number_of_workers_gives_the_same_table(tmp_path: Path) -> None:
     seen: list[tuple[int, int]] = []
     one = run_all(["vigia-MLS", "nav2"], [str(path)], range(2), workers=1,
                   progress=lambda done, total: seen.append((done, total)))
-    two = run_all(["vigia-MLS", "nav2"], [str(path)], range(2), workers=2)
+    kept: list[Outcome] = []
+    two = run_all(["vigia-MLS", "nav2"], [str(path)], range(2), workers=2, sink=kept.append)
+    assert sorted(kept, key=lambda o: (o.seed, o.navigator)) == sorted(
+        two, key=lambda o: (o.seed, o.navigator))
     assert seen == [(1, 4), (2, 4), (3, 4), (4, 4)]
-    assert [(o.navigator, o.seed) for o in one] == [
+    assert [(o.navigator, o.seed) for o in one] == [  # sorted, though handed out seed by seed
         ("vigia-MLS", 0), ("vigia-MLS", 1), ("nav2", 0), ("nav2", 1)]
     assert [dataclasses.replace(o, cpu=0.0) for o in one] == [
         dataclasses.replace(o, cpu=0.0) for o in two]

@@ -115,16 +115,20 @@ def run_one(navigator: str, scenario: str, seed: int, alpha: object = None) -> O
 
 def run_all(navigators: Sequence[str], scenarios: Sequence[str], seeds: Iterable[int], *,
             workers: int = 1, alpha: object = None,
-            progress: Callable[[int, int], None] | None = None) -> list[Outcome]:
-    """Every (navigator, scenario, seed) on ``workers`` joblib processes, sorted by navigator,
-    scenario and seed (so the order the workers finish in changes nothing); ``progress`` is
-    called with (done, total) after each run."""
+            progress: Callable[[int, int], None] | None = None,
+            sink: Callable[[Outcome], None] | None = None) -> list[Outcome]:
+    """Every (navigator, scenario, seed) on ``workers`` joblib processes, sorted by scenario,
+    navigator and seed (so the order the workers finish in changes nothing). The runs are
+    handed out seed by seed, so a run stopped early has the first seeds of every pair;
+    ``progress`` is called with (done, total) and ``sink`` with each outcome as it comes."""
     for navigator in navigators:
         if navigator not in NAVIGATORS:
             raise UnknownNameError("navigator", navigator, NAVIGATORS)
     if workers < 1:
         raise ConfigError(f"--workers must be at least 1, got {workers}")
-    tasks = [(n, s, seed) for s in scenarios for seed in seeds for n in navigators]
+    tasks = [(n, s, seed) for seed in seeds for s in scenarios for n in navigators]
+    if not tasks:
+        return []
     joblib = require("bench", "joblib")
 
     out: list[Outcome] = []
@@ -132,6 +136,8 @@ def run_all(navigators: Sequence[str], scenarios: Sequence[str], seeds: Iterable
         joblib.delayed(run_one)(n, s, seed, alpha) for n, s, seed in tasks)
     for outcome in jobs:
         out.append(outcome)
+        if sink is not None:
+            sink(outcome)
         if progress is not None:
             progress(len(out), len(tasks))
     order = {n: i for i, n in enumerate(navigators)}
