@@ -97,9 +97,10 @@ def _children_first(parents: dict[int, set[int]]) -> list[int] | None:
 
 
 @numba.njit(cache=True, fastmath=_FAST)
-def _emission(O, a, z, lab, masks, out):  # pragma: no cover - compiled
+def _emission(OT, a, z, lab, masks, out):  # pragma: no cover - compiled
+    """``out[s'] = O[a, s', z] * mask(s')``; ``OT`` is ``O`` as ``(A, Z, S)``."""
     for j in range(out.size):
-        e = 1.0 if z < 0 else O[a, j, z]
+        e = 1.0 if z < 0 else OT[a, z, j]
         out[j] = e * masks[lab, j] if lab >= 0 else e
 
 
@@ -168,7 +169,7 @@ def _pull(T, a, F_first, F_stride, F_size, F_table, F_dense, w, out, tmp
 
 
 @numba.njit(cache=True, fastmath=_FAST)
-def _passes(T, F_first, F_stride, F_size, F_table, F_dense, O, actions, observations, offsets,
+def _passes(T, F_first, F_stride, F_size, F_table, F_dense, OT, actions, observations, offsets,
             starts, label_of, masks, prev, weighted, gamma, scale, loglik,
             impossible):  # pragma: no cover - compiled
     """Forward and backward over the runs of one chunk: ``prev[t]`` the filtered belief
@@ -188,7 +189,7 @@ def _passes(T, F_first, F_stride, F_size, F_table, F_dense, O, actions, observat
         for t in range(lo, hi):
             a = actions[t]
             prev[t] = cur
-            _emission(O, a, observations[t], label_of[t], masks, emit)
+            _emission(OT, a, observations[t], label_of[t], masks, emit)
             _predict(T, a, F_first, F_stride, F_size, F_table, F_dense, cur, nxt, tmp)
             c = 0.0
             for j in range(S):
@@ -210,7 +211,7 @@ def _passes(T, F_first, F_stride, F_size, F_table, F_dense, O, actions, observat
         beta[:] = 1.0
         for t in range(hi - 1, lo - 1, -1):
             a = actions[t]
-            _emission(O, a, observations[t], label_of[t], masks, emit)
+            _emission(OT, a, observations[t], label_of[t], masks, emit)
             for j in range(S):
                 gamma[t, j] *= beta[j]
                 emit[j] *= beta[j] / scale[t]
@@ -255,6 +256,7 @@ def forward_backward(T: np.ndarray, O: np.ndarray, actions: np.ndarray,
         factors = Factors(np.zeros(A + 1, dtype=np.int64), np.zeros(0, dtype=np.int64),
                           np.zeros(0, dtype=np.int64), np.zeros((0, S, 1)), np.ones(A, bool))
     F = (factors.first, factors.stride, factors.size, factors.table, factors.dense)
+    OT = np.ascontiguousarray(O.transpose(0, 2, 1))
     masks = masks if masks.size else np.zeros((1, S))
     r = 0
     while r < R:
@@ -267,7 +269,7 @@ def forward_backward(T: np.ndarray, O: np.ndarray, actions: np.ndarray,
         scale = np.empty(n)
         chunk_ll, chunk_bad = np.zeros(end - r), np.full(end - r, -1, dtype=np.int64)
         acts, obs = actions[lo:hi], observations[lo:hi]
-        _passes(T, *F, O, acts, obs, offsets[r:end + 1] - lo, starts[r:end],
+        _passes(T, *F, OT, acts, obs, offsets[r:end + 1] - lo, starts[r:end],
                 label_of[lo:hi], masks, prev, weighted, gamma, scale, chunk_ll, chunk_bad)
         loglik[r:end] = chunk_ll
         impossible[r:end] = np.where(chunk_bad >= 0, chunk_bad + lo, -1)
