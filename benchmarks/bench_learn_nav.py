@@ -52,7 +52,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--doc", type=Path, default=Path("docs/learning.md"))
+    parser.add_argument("--doc", default="docs/learning.md", help="'' to write no doc")
     args = parser.parse_args()
     names = scenario_names()
     tuning = [n for n in names if split_of(n) == "tuning"]
@@ -115,7 +115,7 @@ def main() -> int:
     if args.doc:
         from bench_learn import replace_block
 
-        replace_block(args.doc, "bench", table)
+        replace_block(Path(args.doc), "bench", table)
     return 0
 
 
