@@ -29,6 +29,7 @@ from vigia.bench.runner import run_scenario
 from vigia.bench.scenario import load_scenario, scenario_names
 from vigia.formats.factored import parse_factored
 from vigia.learn import fit, fitted_text, read_runs
+from vigia.learn.em import impossible_runs
 from vigia.model.robot import robot_factored
 from vigia.supervisor import JsonlTrace
 
@@ -66,6 +67,8 @@ def main() -> int:
         list(pool.imap_unordered(one, tasks))
         hand = robot_factored()
         runs = read_runs(hand, traces)
+        contradicting = impossible_runs(hand, runs)  # the bench's truth against the structure
+        runs = runs.without_labels(contradicting)
         result = fit(hand, runs)
         text = fitted_text(result, f"{len(traces)} tuning runs")
         print(f"fitted from {runs.steps} steps ({runs.labeled} labeled) of {len(traces)} runs; "
@@ -80,7 +83,9 @@ def main() -> int:
     wall = time.perf_counter() - t0
     fitted = len(result.numbers) - len(result.undetermined)
     lines = [f"Fitted from {len(traces)} tuning runs ({', '.join(tuning)}; seeds "
-             f"0..{args.seeds - 1}; {runs.steps} steps, all labeled by the bench) with prior "
+             f"0..{args.seeds - 1}; {runs.steps} steps, {runs.labeled} labeled by the bench; "
+             f"{len(contradicting)} runs whose labels the model's structure forbids were used "
+             "unlabeled) with prior "
              f"strength {result.strength:g}: {fitted} numbers fitted, "
              f"{len(result.undetermined)} undetermined. Evaluation: seeds "
              f"{EVALUATION_SEED}..{EVALUATION_SEED + args.seeds - 1}, the same for both models.",

@@ -14,7 +14,7 @@ from vigia.formats.factored import parse_factored
 from vigia.formats.numbers import model_numbers
 from vigia.learn import LearnError, fit, fitted_text, from_trajectories
 from vigia.learn.data import from_records
-from vigia.learn.em import dense_tables, expectations
+from vigia.learn.em import dense_tables, expectations, impossible_runs
 from vigia.learn.hmm import factor_steps, forward_backward, forward_backward_reference
 from vigia.learn.params import named_numbers, perturbed
 from vigia.model.robot import robot_factored
@@ -149,6 +149,8 @@ def test_labels_contradicting_the_observations_name_the_step(robot):
     runs = from_records(robot, records, "t.jsonl")
     with pytest.raises(LearnError, match=r"t\.jsonl:3: the labels contradict the observations"):
         expectations(robot, runs)
+    assert impossible_runs(robot, runs) == [0]
+    assert expectations(robot, runs.without_labels([0])).loglik[0] < 0  # observations only
     # ALT is never observed during FP (it is NP's outcome): impossible from every state
     runs = from_records(robot, [header(robot), step(observation="ALT")], "t.jsonl")
     with pytest.raises(LearnError, match=r"t\.jsonl:2: FP observing ALT is impossible"):

@@ -9,6 +9,7 @@ log-likelihood alone); :class:`Fit` keeps both per iteration.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -72,6 +73,13 @@ class Runs:
                     self.starts[list(runs)], self.label_of[idx], self.masks,
                     tuple(self.names[r] for r in runs), tuple(self.where[i] for i in idx))
 
+    def without_labels(self, runs: Sequence[int]) -> Runs:
+        """These runs with the labels of runs ``runs`` dropped (their observations kept)."""
+        label_of = self.label_of.copy()
+        for r in runs:
+            label_of[self.offsets[r]:self.offsets[r + 1]] = -1
+        return dataclasses.replace(self, label_of=label_of)
+
     @staticmethod
     def concatenate(parts: Sequence[Runs]) -> Runs:
         """One set of runs from several (their masks stacked)."""
@@ -117,6 +125,17 @@ def expectations(model: FactoredModel, runs: Runs,
     if bad.size:
         raise LearnError(_impossible(model, runs, int(bad[0]), int(bad.size)))
     return found
+
+
+def impossible_runs(model: FactoredModel, runs: Runs) -> list[int]:
+    """The runs with a step that ``model`` makes impossible (contradicting labels, or a number
+    the model fixes at 0); a caller may drop their labels (:meth:`Runs.without_labels`)."""
+    T, O = dense_tables(model)
+    with threadpool_limits(limits=1, user_api="blas"):
+        found = forward_backward(T, O, runs.actions, runs.observations, runs.offsets,
+                                 runs.starts, runs.label_of, runs.masks,
+                                 factors=factor_steps(model))
+    return np.flatnonzero(found.impossible >= 0).tolist()
 
 
 def _impossible(model: FactoredModel, runs: Runs, step: int, count: int) -> str:
