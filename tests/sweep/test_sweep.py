@@ -62,6 +62,7 @@ def test_a_setting_that_makes_no_model_is_reported_not_raised() -> None:
     ({"params": {"transition NNP FP arise": {"scale": [0.5]}}}, "two values"),
     ({"params": {"transition NNP FP arise": {"values": [0.1, float("nan")]}}}, "finite"),
     ({"mode": "grid", "params": {"*": {"scale": [0.5, 2]}}}, "one at a time"),
+    ({"params": {"nothing *": {"scale": [0.5, 2]}}}, "matches no"),
     ({"params": {"monitors.EPS.radius": {"values": [0.2, 0.5]}}}, "only on the bench"),
     ({"target": "bench", "params": {"transition NNP FP arise": {"scale": [0.5, 2]}}},
      "needs \\[bench\\] scenarios"),

@@ -13,7 +13,8 @@ A sweep file is TOML::
     "transition NNP FP arise" = { scale = [0.5, 2] }     # monitor settings of the bench
     "observation EPM FP leak" = { values = [0.04, 0.16] }
     "monitors.EPS.time_allowance" = { values = [5, 20] }
-    "*" = { scale = [0.8, 1.25] }                        # every number (one-at-a-time only)
+    "observation *" = { scale = [0.5, 2] }               # every number a pattern matches,
+    "*" = { scale = [0.8, 1.25] }                        # or all (one-at-a-time only)
 
     [evaluate]                   # episodes = 2000, starts = ["nominal", "random"]
     [bench]                      # scenarios = ["blocked-corridor"]
@@ -26,6 +27,7 @@ model as it is, then each number at each of its values with the others as they a
 
 from __future__ import annotations
 
+import fnmatch
 import itertools
 import math
 import tomllib
@@ -40,7 +42,6 @@ from vigia.formats.numbers import ModelNumber, model_numbers
 
 TARGETS = ("evaluate", "bench", "scripts")
 MODES = ("grid", "random", "one-at-a-time")
-EVERY_NUMBER = "*"
 MONITOR_PREFIX = "monitors."
 _KEYS = ("target", "mode", "model", "decisors", "seeds", "metric", "params", "evaluate",
          "bench", "random", "description")
@@ -205,12 +206,15 @@ def _params(table: dict[str, Any], numbers: dict[str, ModelNumber], mode: str, t
         if mode == "one-at-a-time" and len(given) != 2:
             raise ConfigError(f"{where}.{key}: one-at-a-time takes two values, a low and a "
                               f"high end, got {len(given)}")
-        if name == EVERY_NUMBER:
+        if any(c in name for c in "*?["):
             if key != "scale" or mode != "one-at-a-time":
-                raise ConfigError(f"{where}: every number ('*') varies only by scale, "
+                raise ConfigError(f"{where}: a pattern of names varies only by scale, "
                                   "one at a time")
-            found.extend(_scaled(n, given) for n in numbers.values()
-                         if n.value != 0 and n.name != "discount")
+            matched = [n for n in numbers.values() if fnmatch.fnmatchcase(n.name, name)
+                       and n.value != 0 and n.name != "discount"]
+            if not matched:
+                raise ConfigError(f"{where}: the pattern matches no nonzero number of the model")
+            found.extend(_scaled(n, given) for n in matched)
         elif name.startswith(MONITOR_PREFIX):
             if key == "scale" or name.count(".") != 2:
                 raise ConfigError(f"{where}: a monitor setting is monitors.NAME.KEY and takes "
