@@ -29,6 +29,7 @@ from vigia.bench.runner import run_scenario
 from vigia.bench.scenario import load_scenario, scenario_names
 from vigia.formats.factored import parse_factored
 from vigia.learn import fit, fitted_text, read_runs
+from vigia.learn.em import impossible_runs
 from vigia.model.robot import robot_factored
 from vigia.supervisor import JsonlTrace
 
@@ -52,7 +53,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--doc", type=Path, default=Path("docs/learning.md"))
+    parser.add_argument("--doc", default="docs/learning.md", help="'' to write no doc")
     args = parser.parse_args()
     names = scenario_names()
     tuning = [n for n in names if split_of(n) == "tuning"]
@@ -66,6 +67,8 @@ def main() -> int:
         list(pool.imap_unordered(one, tasks))
         hand = robot_factored()
         runs = read_runs(hand, traces)
+        contradicting = impossible_runs(hand, runs)  # the bench's truth against the structure
+        runs = runs.without_labels(contradicting)
         result = fit(hand, runs)
         text = fitted_text(result, f"{len(traces)} tuning runs")
         print(f"fitted from {runs.steps} steps ({runs.labeled} labeled) of {len(traces)} runs; "
@@ -80,7 +83,9 @@ def main() -> int:
     wall = time.perf_counter() - t0
     fitted = len(result.numbers) - len(result.undetermined)
     lines = [f"Fitted from {len(traces)} tuning runs ({', '.join(tuning)}; seeds "
-             f"0..{args.seeds - 1}; {runs.steps} steps, all labeled by the bench) with prior "
+             f"0..{args.seeds - 1}; {runs.steps} steps, {runs.labeled} labeled by the bench; "
+             f"{len(contradicting)} runs whose labels the model's structure forbids were used "
+             "unlabeled) with prior "
              f"strength {result.strength:g}: {fitted} numbers fitted, "
              f"{len(result.undetermined)} undetermined. Evaluation: seeds "
              f"{EVALUATION_SEED}..{EVALUATION_SEED + args.seeds - 1}, the same for both models.",
@@ -115,7 +120,7 @@ def main() -> int:
     if args.doc:
         from bench_learn import replace_block
 
-        replace_block(args.doc, "bench", table)
+        replace_block(Path(args.doc), "bench", table)
     return 0
 
 
