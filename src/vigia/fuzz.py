@@ -38,7 +38,7 @@ import numpy as np
 
 from vigia.errors import VigiaError
 
-#: Seconds over which an input counts as slow; after :data:`STOP` it is interrupted.
+#: CPU seconds over which an input counts as slow; after :data:`STOP` it is interrupted.
 SLOW, STOP = 5.0, 20.0
 #: Values that broke readers before, or that readers must refuse: spliced in as text.
 NASTY = (
@@ -245,12 +245,13 @@ class Result:
 
 
 def fuzz_one(target: Target, data: bytes, folder: Path) -> tuple[str, float, str]:
-    """Read ``data`` with ``target``: the outcome, the seconds it took, a traceback if any."""
+    """Read ``data`` with ``target``: the outcome, the CPU seconds it took (on a shared machine
+    wall time measures the others' load), a traceback if any."""
     path = folder / f"input{target.suffix}"
     path.write_bytes(data)
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, STOP)
-    start = time.perf_counter()
+    previous = signal.signal(signal.SIGPROF, _alarm)
+    signal.setitimer(signal.ITIMER_PROF, STOP)
+    start = time.process_time()
     try:
         target.read(path)
         outcome, where = "ok", ""
@@ -258,22 +259,24 @@ def fuzz_one(target: Target, data: bytes, folder: Path) -> tuple[str, float, str
         outcome, where = type(error).__name__, ""
     except _Stopped:
         outcome, where = "slow", ""
-    except Exception as error:
+    except Exception as error:  # a defect, recorded
         outcome, where = f"crash:{type(error).__name__}", traceback.format_exc(limit=-4)
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
-    seconds = time.perf_counter() - start
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, previous)
+    seconds = time.process_time() - start
     if seconds > SLOW and outcome != "slow":
         outcome = "slow"
     return outcome, seconds, where
 
 
 def run(inputs: int | None = None, seconds: float | None = None, seed: int = 0,
-        only: list[str] | None = None, log: Callable[[str], None] | None = None) -> Result:
+        only: list[str] | None = None, log: Callable[[str], None] | None = None,
+        keep: Path | None = None) -> Result:
     """Fuzz every reader (or those named in ``only``), each for an equal share of the time (a
     cheap reader gets more inputs), until ``inputs`` inputs or ``seconds`` have passed; the
-    inputs are reproducible from ``seed``, their order follows the measured times."""
+    inputs are reproducible from ``seed``, their order follows the measured times. A defect's
+    input and traceback are written into ``keep`` as soon as it is found."""
     rng = np.random.default_rng(seed)
     result = Result()
     start = time.perf_counter()
@@ -302,6 +305,11 @@ def run(inputs: int | None = None, seconds: float | None = None, seed: int = 0,
             result.slowest[t.name] = max(result.slowest.get(t.name, 0.0), took)
             if outcome.startswith("crash") or outcome == "slow":
                 result.defects.append((t.name, outcome, data, where))
+                if keep is not None:
+                    keep.mkdir(parents=True, exist_ok=True)
+                    stem = keep / f"{len(result.defects):04d}-{t.name}-{outcome.replace(':', '-')}"
+                    stem.write_bytes(data)
+                    stem.with_suffix(".txt").write_text(f"{took:.3f} CPU s\n{where}")
             n += 1
             if log is not None and n % 1000 == 0:
                 log(f"{n:,} inputs, {time.perf_counter() - start:.0f} s, "
@@ -401,16 +409,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.inputs is None and args.seconds is None:
         args.seconds = 60.0
     result = run(args.inputs, args.seconds, args.seed, args.only,
-                 log=lambda line: print(line, file=sys.stderr, flush=True))
+                 log=lambda line: print(line, file=sys.stderr, flush=True), keep=args.defects)
     print(result.table())
     print(f"\n{result.inputs:,} inputs in {result.seconds:.0f} s; peak memory "
           f"{result.peak_rss / 2**20:.0f} MiB; {len(result.defects)} defects")
     for name, outcome, data, where in result.defects[:20]:
         print(f"- {name}: {outcome}: {data[:80]!r}\n{where}")
-    if args.defects is not None:
-        args.defects.mkdir(parents=True, exist_ok=True)
-        for i, (name, outcome, data, _) in enumerate(result.defects):
-            (args.defects / f"{i:04d}-{name}-{outcome.replace(':', '-')}").write_bytes(data)
     report = {
             "inputs": result.inputs, "seconds": round(result.seconds, 1),
             "peak_rss_mib": round(result.peak_rss / 2**20), "defects": len(result.defects),
