@@ -246,3 +246,11 @@ def test_beliefs_and_actions_are_checked_at_the_public_api():
         updater.update_batch(np.vstack([belief, 2 * belief]), [0, 0], [0, 0])
     with pytest.raises(VigiaError, match=r"actions must be integer indices, got \[0.5"):
         updater.update_batch(np.vstack([belief, belief]), [0.5, 0], [0, 0])
+
+
+def test_a_floor_name_too_long_for_the_file_system_is_no_floor(tmp_path, capsys):
+    # found by the fuzz run (seed 17): Path.is_file raised OSError (ENAMETOOLONG)
+    text = (SCENARIOS / "nominal.toml").read_text().replace('floor = "office"',
+                                                            'floor = "o' + "{" * 300 + '"')
+    err = cli(capsys, "run", write(tmp_path, "n.toml", text), "--out", str(tmp_path))
+    assert "floor 'o{{{" in err and "there is no" in err, err

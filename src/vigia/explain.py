@@ -28,6 +28,7 @@ order), or ``none``.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib.resources import files
@@ -138,7 +139,7 @@ def load_script(spec: str | Path) -> Script:
         resource = files("vigia.data").joinpath("scripts").joinpath(f"{spec}.toml")
         return parse_script(read_text(resource, what="script"), str(spec))
     path = Path(spec)
-    if not path.is_file():
+    if not os.path.isfile(path):  # False for a name too long (Path.is_file raises)
         raise UnknownNameError("script (a shipped name or a file)", str(spec), shipped_scripts())
     return parse_script(read_text(path, what="script"), str(path))
 

@@ -235,7 +235,7 @@ class Result:
     def table(self) -> str:
         """A markdown table: inputs, outcomes and the slowest input per reader."""
         kinds = sorted({k for c in self.counts.values() for k in c})
-        rows = ["| reader | inputs | " + " | ".join(kinds) + " | slowest (s) |",
+        rows = ["| reader | inputs | " + " | ".join(kinds) + " | slowest (CPU s) |",
                 "|---" * (len(kinds) + 3) + "|"]
         for name, c in self.counts.items():
             rows.append(f"| {name} | {sum(c.values()):,} | "

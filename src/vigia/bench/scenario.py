@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -193,7 +194,7 @@ def scenario_path(name: str) -> Path:
     """The file of scenario ``name`` (an embedded name or a path to a ``.toml`` file)."""
     if name.endswith(".toml"):
         path = Path(name)
-        if not path.is_file():
+        if not os.path.isfile(path):
             raise ConfigError(f"{name}: no such scenario file")
         return path
     if name not in scenario_names():
@@ -405,7 +406,7 @@ def _floor(table: _Table, folder: Path) -> Floor:
     cell = table.number("cell", DEFAULT_CELL, low=0.05, high=5.0)
     by_path = name.endswith(".map") or "/" in name
     path = folder / name if by_path else folder / f"{name}.map"
-    if not path.is_file():
+    if not os.path.isfile(path):  # False for a name too long too (Path.is_file raises then)
         shown = f"{path}" if by_path else f"{path.name} beside the file"
         raise table.error("floor", f"floor {name!r}: there is no {shown}")
     try:
