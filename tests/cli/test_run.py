@@ -44,3 +44,16 @@ def test_unknown_scenario_is_a_clear_error(tmp_path: Path,
     assert main(["run", "nominal", "--decisor", "MLZ", "--out", str(tmp_path)]) == 2
     assert "unknown strategy 'MLZ'" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())  # refused before any file was written
+
+
+def test_a_model_past_the_flat_path_runs_on_factored_beliefs(tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str]
+                                                            ) -> None:
+    model = tmp_path / "g18.pomdp"
+    assert main(["model", "generate", "18", "-o", str(model)]) == 0
+    assert main(["run", "nominal", "--json", "--model", str(model), "--decisor", "MLS",
+                 "--out", str(tmp_path)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["reached_goal"] is True and set(result["actions"]) == {"FP"}
+    header = read_trace(result["trace"])[0]
+    assert header["belief"].startswith("factored projected") and header["decisor"] == "MLS"

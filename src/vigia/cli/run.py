@@ -8,10 +8,12 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
-from vigia.errors import VigiaError
+from vigia.errors import MemoryBudgetError, VigiaError
+from vigia.model.factored import FactoredModel
 
 if TYPE_CHECKING:
     from vigia.bench.scenario import Scenario
+    from vigia.model import POMDP
     from vigia.supervisor import StepRecord
 
 HELP = "run a bench scenario under the supervisor; write its trace and figure"
@@ -54,7 +56,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bag", type=Path, metavar="DIR",
                         help="also record the run as a rosbag2 (MCAP) in the new folder DIR")
     parser.add_argument("--decisor", help="decision strategy (default: the config's, MLS)")
-    parser.add_argument("--model", help="model file (default: the embedded robot model)")
+    parser.add_argument("--model", help="model file (default: the embedded robot model); a "
+                        "factored one the flat path refuses runs on factored beliefs")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -82,12 +85,24 @@ def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrin
     ``printer`` prints the decisions and the outcome. The run's summary."""
     from vigia.bench.runner import run_scenario
     from vigia.decision import solved_decisor
-    from vigia.formats import load_model
+    from vigia.formats import load_factored, load_model
     from vigia.plots.bench import plot_run
     from vigia.supervisor import JsonlTrace
 
-    pomdp = load_model(model)
-    chosen = solved_decisor(decisor, pomdp) if decisor else None  # a bad name before any file
+    factored = load_factored(model)
+    try:
+        pomdp: POMDP | FactoredModel = load_model(model)
+    except MemoryBudgetError:
+        if factored is None:
+            raise
+        pomdp = factored  # past the flat path: the factored belief (docs/factored.md)
+    if isinstance(pomdp, FactoredModel):
+        from vigia.belief.factored import FactoredFilter
+        from vigia.decision.factored import make_factored_decisor
+
+        chosen = make_factored_decisor(decisor, FactoredFilter(pomdp)) if decisor else None
+    else:
+        chosen = solved_decisor(decisor, pomdp) if decisor else None  # a bad name first
     stem = out / f"{scenario.name}-seed{seed}"
     sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
     if bag is not None:
