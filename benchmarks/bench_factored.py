@@ -207,11 +207,8 @@ def table(rows: list[dict[str, object]]) -> str:
 def figure(rows: list[dict[str, object]], path: Path) -> None:
     from vigia.extras import require
 
-    require("plot")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    require("plot", "matplotlib").use("Agg")
+    plt = require("plot", "matplotlib.pyplot")
 
     fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
     for name, style in (("flat", "s-"), ("exact", "o-"), ("projected", "^-")):

@@ -417,34 +417,43 @@ class FactoredBelief:
         tensor = _einsum(list(zip(self.tables, labels, strict=True)), [("x", k) for k in range(n)])
         return tensor.ravel(order="F")
 
-    def component_marginal(self, k: int) -> np.ndarray:
-        """``P(component k = v)`` for each value ``v``."""
-        for cluster, table in zip(self.clusters, self.tables, strict=True):
-            if k in cluster:
-                axis = cluster.index(k)
-                return table.sum(axis=tuple(i for i in range(table.ndim) if i != axis))
-        raise VigiaError(f"component {k} is in no cluster of this belief")
-
     def best(self, count: int = 1) -> list[tuple[float, tuple[int, ...]]]:
         """The ``count`` most likely joint states, as (probability, value per component), best
         first: a beam over the clusters, exact for a product (ties: the lowest flat index)."""
-        n = sum(len(c) for c in self.clusters)
-        beam: list[tuple[float, dict[int, int]]] = [(1.0, {})]
-        for cluster, table in zip(self.clusters, self.tables, strict=True):
+        beam: list[tuple[float, tuple[int, ...]]] = [(1.0, ())]
+        for table in self.tables:
             flat = table.ravel(order="F")  # the first component varies fastest, as in flat
             if count == 1:
-                top = np.array([np.argmax(flat)])  # ties: the lowest flat index
+                top = [int(np.argmax(flat))]
             elif count < flat.size:
-                top = np.argpartition(-flat, count - 1)[:count]
-                top = top[np.lexsort((top, -flat[top]))]
+                part = np.argpartition(-flat, count - 1)[:count]
+                top = part[np.lexsort((part, -flat[part]))].tolist()
             else:
-                top = np.argsort(-flat, kind="stable")
-            entries = [(float(flat[i]), np.unravel_index(i, table.shape, order="F"))
-                       for i in top]
-            beam = heapq.nlargest(count, (
-                (p * q, {**values, **dict(zip(cluster, map(int, idx), strict=True))})
-                for p, values in beam for q, idx in entries), key=lambda e: e[0])
-        return [(p, tuple(v[k] for k in range(n))) for p, v in beam]
+                top = np.argsort(-flat, kind="stable").tolist()
+            beam = heapq.nlargest(count, ((p * float(flat[i]), (*picks, i))
+                                          for p, picks in beam for i in top),
+                                  key=lambda entry: entry[0])
+        n = sum(len(c) for c in self.clusters)
+        out = []
+        for p, picks in beam:
+            values = [0] * n
+            for cluster, table, i in zip(self.clusters, self.tables, picks, strict=True):
+                for k, v in zip(cluster, np.unravel_index(i, table.shape, order="F"),
+                                strict=True):
+                    values[k] = int(v)
+            out.append((p, tuple(values)))
+        return out
+
+    def marginals(self) -> list[np.ndarray]:
+        """``P(component k = v)`` for every component ``k``, in order."""
+        out: list[np.ndarray] = [np.empty(0)] * sum(len(c) for c in self.clusters)
+        for cluster, table in zip(self.clusters, self.tables, strict=True):
+            if len(cluster) == 1:
+                out[cluster[0]] = table
+                continue
+            for axis, k in enumerate(cluster):
+                out[k] = table.sum(axis=tuple(i for i in range(table.ndim) if i != axis))
+        return out
 
 
 class FactoredFilter:
@@ -726,8 +735,7 @@ class FactoredFilter:
         """``P(label)`` for every non-nominal value's label (``NNP``, ``battery-low``), in
         declaration order, as :func:`vigia.model.joint.component_marginals` gives them."""
         out: dict[str, float] = {}
-        for k, comp in enumerate(self.model.components):
-            p = belief.component_marginal(k)
+        for comp, p in zip(self.model.components, belief.marginals(), strict=True):
             for v in range(1, len(comp.values)):
                 out[comp.label(v)] = float(p[v])  # type: ignore[index]
         return out

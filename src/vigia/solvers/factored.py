@@ -28,6 +28,21 @@ from vigia.solvers.mdp import MDPSolution, iterate_values
 #: The most joint states whose value function :func:`factored_comdp` solves (2^16: a few
 #: seconds on the generated 14-component model here; ``benchmarks/bench_factored.py``).
 VALUE_LIMIT = 1 << 16
+#: Up to this many joint states the backups use the (small) transition matrices, built from the
+#: local tables: one product per sweep beats ``n`` contractions (a sub-model of a few problems
+#: is solved in about a millisecond).
+DENSE_STATES = 1 << 10
+
+
+def _matrix(factors: Sequence[Factor], sizes: Sequence[int]) -> np.ndarray:
+    """``T[s, s']`` over the joint states in the flat order, from the local tables."""
+    states = math.prod(sizes)
+    grid = np.indices(tuple(sizes)).reshape(len(sizes), states, order="F")
+    T = np.ones((states, 1))
+    for f in reversed(factors):
+        local = f.table[tuple(grid[k] for k in f.scope)]  # (states, K_k)
+        T = (T[:, :, None] * local[:, None, :]).reshape(states, -1)
+    return T
 
 
 def _restricted(factor: Factor, free: Sequence[int], fixed: Mapping[int, int]) -> Factor:
@@ -105,9 +120,15 @@ def factored_comdp(model: FactoredModel, laws: LocalLaws | None = None, *,
             total = total + rule.value * term
         R[a] = total.ravel(order="F")
 
-    def expect(V: np.ndarray) -> np.ndarray:
-        tensor = np.asarray(V.reshape(sizes, order="F"), order="C")
-        return np.stack([backward(tensor, f).ravel(order="F") for f in factors])
+    if states <= DENSE_STATES:
+        stacked = np.concatenate([_matrix(f, sizes) for f in factors])
+
+        def expect(V: np.ndarray) -> np.ndarray:
+            return (stacked @ V).reshape(len(factors), states)
+    else:
+        def expect(V: np.ndarray) -> np.ndarray:
+            tensor = np.asarray(V.reshape(sizes, order="F"), order="C")
+            return np.stack([backward(tensor, f).ravel(order="F") for f in factors])
 
     return iterate_values(R, expect, float(model.discount), epsilon=epsilon,
                           source=model.source)
