@@ -183,3 +183,24 @@ def test_a_rule_naming_nominal_on_many_components_is_refused():
         TransitionRule("C0", None, np.array([[0.9, 0.1], [0.0, 1.0]]), (Literal(None),)),))
     with pytest.raises(ModelError, match="nominal"):
         FactoredFilter(model)
+
+
+def test_past_the_clique_limit_likelihoods_are_conditioned_on_one_at_a_time():
+    """The fallback (assumed-density filtering) against the junction tree's projection, on
+    strong evidence (EPM, EPM+LD, none, EPS under FP): from the nominal start (a product) the
+    tree's first step is exact, the fallback's is not (measured 0.0024); after four steps both
+    lose what the clusters cannot hold (measured 0.16 by the tree, 0.11 by the fallback)."""
+    model = robot_factored()
+    exact, tree = FactoredFilter(model, method="exact"), FactoredFilter(model, method="projected")
+    sequential = FactoredFilter(model, method="projected", clique_limit=8)
+    assert "one at a time" in sequential.describe() and "one at a time" not in tree.describe()
+    filters = (exact, tree, sequential)
+    beliefs = [f.start() for f in filters]
+    errors = []
+    for fired in (["EPM"], ["EPM", "LD"], [], ["EPS"]):
+        beliefs = [f.update(b, "FP", fired) for f, b in zip(filters, beliefs, strict=True)]
+        want, *got = (f.marginals(b) for f, b in zip(filters, beliefs, strict=True))
+        errors.append([max(abs(g[k] - want[k]) for k in want) for g in got])
+    assert errors[0][0] < 1e-12 and 0 < errors[0][1] < 0.01
+    assert max(max(e) for e in errors) < 0.2
+    assert all(abs(t.sum() - 1) < 1e-12 for t in beliefs[2].tables)

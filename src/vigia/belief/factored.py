@@ -461,17 +461,18 @@ class FactoredFilter:
 
     ``method`` is ``"auto"`` (exact while the joint has at most ``exact_limit`` states, else
     projected), ``"exact"`` or ``"projected"``; ``clusters`` (component names per cluster) sets a
-    projected belief's clusters (default: :func:`default_clusters`). :attr:`method` and
+    projected belief's clusters (default: :func:`default_clusters`); ``clique_limit`` its
+    junction trees' largest clique (default :data:`CLIQUE_LIMIT`). :attr:`method` and
     :meth:`describe` say what was chosen. Observations are mappings (component name to value
     name) or the names of the fired binary components; components not named are absent.
     """
 
     def __init__(self, model: FactoredModel, *, method: str = "auto",
                  clusters: Sequence[Sequence[str]] | None = None,
-                 exact_limit: int = EXACT_LIMIT) -> None:
+                 exact_limit: int = EXACT_LIMIT, clique_limit: int = CLIQUE_LIMIT) -> None:
         if method not in ("auto", "exact", "projected"):
             raise VigiaError(f"method must be 'auto', 'exact' or 'projected', not {method!r}")
-        self.model = model
+        self.model, self.clique_limit = model, clique_limit
         self.laws = LocalLaws(model)
         self.sizes = self.laws.sizes
         n = len(self.sizes)
@@ -510,12 +511,12 @@ class FactoredFilter:
         widest = max(math.prod(self.sizes[k] for k in c) for c in self.clusters)
         trees = [self._tree(a) for a in range(len(self.model.actions))]
         sequential = [self.model.actions[a] for a, t in enumerate(trees)
-                      if t.largest > CLIQUE_LIMIT]
+                      if t.largest > self.clique_limit]
         text = (f"factored projected (Boyen-Koller): {len(self.clusters)} clusters of at most "
                 f"{widest} states over {n} components ({S:.3g} joint states); largest junction-"
                 f"tree clique {max(t.largest for t in trees)} entries")
         if sequential:
-            text += (f"; under {' '.join(sequential)} over {CLIQUE_LIMIT}: likelihoods "
+            text += (f"; under {' '.join(sequential)} over {self.clique_limit}: likelihoods "
                      "conditioned on one at a time")
         return text
 
@@ -609,7 +610,8 @@ class FactoredFilter:
         component, or as :meth:`observation` takes it); an observation the model gives
         probability 0 raises :class:`~vigia.errors.ImpossibleObservationError`."""
         a = self._action(action)
-        if not (isinstance(observation, Sequence) and not isinstance(observation, str)
+        m = len(self.model.observation_components)
+        if not (isinstance(observation, Sequence) and len(observation) == m and m
                 and all(isinstance(v, int | np.integer) for v in observation)):
             observation = self.observation(observation)  # type: ignore[arg-type]
         values = tuple(int(v) for v in observation)  # type: ignore[union-attr]
@@ -630,7 +632,7 @@ class FactoredFilter:
             return self._project(tree, tables, len(tables) - len(ones), n, a, values)
         predicted = self.predict(belief, a)
         tree = self._tree(a)
-        if tree.largest > CLIQUE_LIMIT:
+        if tree.largest > self.clique_limit:
             return self._sequential(predicted, likelihoods, a, values)
         return self._project(tree, [*predicted.tables, *(t for _, t in likelihoods)], 0, 0, a,
                              values)
@@ -675,7 +677,7 @@ class FactoredFilter:
         current (``k``) and next (``n + k``) values together: projecting the prediction first
         would add an error Boyen and Koller's scheme does not have. ``None`` where every
         cluster holds its components' parents (the prediction is then a product already) or
-        the tree would exceed :data:`CLIQUE_LIMIT` (then: predict, project, condition)."""
+        the tree would exceed the clique limit (then: predict, project, condition)."""
         key = -1 - a
         if key not in self._trees:
             factors = self.laws.transitions[a]
@@ -689,7 +691,7 @@ class FactoredFilter:
                             for f in self.laws.observations[a] if f is not None),
                           *(tuple(n + v for v in c) for c in self.clusters)]
                 tree = JunctionTree(self.sizes * 2, scopes)
-                self._trees[key] = tree if tree.largest <= CLIQUE_LIMIT else None
+                self._trees[key] = tree if tree.largest <= self.clique_limit else None
         return self._trees[key]
 
     def _tree(self, a: int) -> JunctionTree:
