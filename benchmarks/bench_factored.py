@@ -13,7 +13,8 @@ run; ``time.process_time``); memory is what the inference keeps (the flat T and 
 belief and the local tables) and the peak one update allocates (tracemalloc). The error is the
 largest difference of a component's marginal, projected against exact (max over the run and
 mean). A second table times the supervisor's step (update, decision, the record's marginals and
-top states) on the bench at n = 32, wall and CPU. Both tables are printed and written into
+top states) on the bench at n = 32, wall and CPU, against the flat robot model's step (n = 7) in
+the same process. Both tables are printed and written into
 ``--doc`` between the ``factored:begin`` / ``factored:end`` markers; the figure plots the first.
 """
 
@@ -30,11 +31,15 @@ from pathlib import Path
 import numpy as np
 
 from vigia.belief import BeliefUpdater
+from vigia.belief.engine import engine_for
 from vigia.belief.factored import FactoredFilter, LocalLaws, flat_observation
 from vigia.decision import make_decisor
 from vigia.decision.factored import make_factored_decisor
 from vigia.errors import MemoryBudgetError
+from vigia.model import POMDP
+from vigia.model.factored import FactoredModel
 from vigia.model.generated import FAMILY, generated_model
+from vigia.model.robot import robot_model
 from vigia.solvers import value_iteration
 
 BEGIN, END = "<!-- factored:begin -->", "<!-- factored:end -->"
@@ -138,19 +143,22 @@ def measure(n: int, steps: int, seed: int) -> dict[str, object]:
     return row
 
 
-def supervisor_steps(n: int, scenario: str, seed: int) -> dict[str, object]:
-    """The bench run of ``scenario`` supervised with the generated model ``n``, then its steps
-    again through the supervisor's step function with a fresh engine and decisor: the CPU and
-    wall time of each (the belief update, the decision, the record's marginals and top
-    states; the monitors run per tick, apart)."""
+def supervisor_steps(model: POMDP | FactoredModel, scenario: str, seed: int
+                     ) -> dict[str, object]:
+    """The bench run of ``scenario`` supervised with ``model``, then its steps again through
+    the supervisor's step function with a fresh engine and decisor: the CPU and wall time of
+    each (the belief update, the decision, the record's marginals and top states; the monitors
+    run per tick, apart)."""
     from vigia.bench.runner import run_scenario
     from vigia.bench.scenario import load_scenario
     from vigia.supervisor.step import step
 
-    model = generated_model(n)
     run = run_scenario(load_scenario(scenario), model, seed=seed)
-    engine = FactoredFilter(model)
-    decisor = make_factored_decisor("MLS", engine)
+    engine = engine_for(model)
+    if isinstance(engine, FactoredFilter):
+        decisor = make_factored_decisor("MLS", engine)
+    else:
+        decisor = make_decisor("MLS", model, mdp=value_iteration(model))  # type: ignore[arg-type]
     belief = engine.start()
     cpu, wall = [], []
     for record in run.result.steps:
@@ -165,9 +173,9 @@ def supervisor_steps(n: int, scenario: str, seed: int) -> dict[str, object]:
         wall.append(time.perf_counter() - w0)
         assert model.actions[done.decision.action] == record.next_action
         belief = done.belief
-    return {"n": n, "scenario": scenario, "steps": len(run.result.steps),
-            "ending": run.ending, "recoveries": " ".join(run.recoveries) or "-", "cpu": cpu,
-            "wall": wall, "belief": engine.describe()}
+    return {"steps": len(run.result.steps), "ending": run.ending,
+            "recoveries": " ".join(run.recoveries) or "-", "cpu": np.array(cpu),
+            "wall": np.array(wall), "belief": engine.describe()}
 
 
 def _ms(seconds: float) -> str:
@@ -251,15 +259,18 @@ def main() -> int:
         print(f"n = {n} ...", file=sys.stderr)
         rows.append(measure(n, args.steps, args.seed))
     text = table(rows)
-    sup = supervisor_steps(32, "blocked-corridor", args.seed)
-    cpu, wall = np.array(sup["cpu"]), np.array(sup["wall"])
-    text += (
-        "\n\n| supervisor step, n = 32, bench `blocked-corridor` | median | 95th percentile "
-        "| max |\n"
-        "|---|---|---|---|\n"
-        f"| CPU (ms) | {_ms(np.median(cpu))} | {_ms(np.percentile(cpu, 95))} | {_ms(cpu.max())} |\n"
-        f"| wall (ms) | {_ms(np.median(wall))} | {_ms(np.percentile(wall, 95))} | "
-        f"{_ms(wall.max())} |")
+    sup = supervisor_steps(generated_model(32), "blocked-corridor", args.seed)
+    base = supervisor_steps(robot_model(), "blocked-corridor", args.seed)
+    text += ("\n\n| supervisor step, bench `blocked-corridor` | median | 95th percentile | max | "
+             "median / flat robot's |\n|---|---|---|---|---|\n")
+    for label, times in (("n = 32 projected, CPU (ms)", sup["cpu"]),
+                         ("n = 32 projected, wall (ms)", sup["wall"]),
+                         ("n = 7 flat (baseline), CPU (ms)", base["cpu"]),
+                         ("n = 7 flat (baseline), wall (ms)", base["wall"])):
+        ref = base["cpu"] if "CPU" in label else base["wall"]
+        text += (f"| {label} | {_ms(np.median(times))} | {_ms(np.percentile(times, 95))} | "
+                 f"{_ms(times.max())} | {np.median(times) / np.median(ref):.3g} |\n")
+    text = text.rstrip("\n")
     load = os.getloadavg()
     footer = (f"\n\n{args.steps} steps per model, seed {args.seed}; the supervisor's run: "
               f"{sup['steps']} steps, recoveries {sup['recoveries']}, ending {sup['ending']}; "

@@ -329,6 +329,25 @@ class JunctionTree:
         self._from_child = [{c: self._where(i, self._sep[c]) for c in self.children[i]}
                             for i in range(len(cliques))]
         self._down_at = [self._where(i, self._sep[i]) for i in range(len(cliques))]
+        self._ones = [np.ones([1] * len(c)) for c in cliques]
+        self._own_axis = [c.index(order[i]) for i, c in enumerate(cliques)]
+        #: The axes of the parent's layout a message to clique ``c`` sums out.
+        self._to_child = [self._axes(p, self._sep[c]) if p >= 0 else ()
+                          for c, p in enumerate(self.parent)]
+        self._need: dict[tuple[int, ...], set[int]] = {}
+
+    def _needed(self, wanted: tuple[int, ...]) -> set[int]:
+        """The cliques on the way from a root to each wanted one."""
+        need = self._need.get(wanted)
+        if need is None:
+            need = set(wanted)
+            for i in wanted:
+                p = self.parent[i]
+                while p >= 0 and p not in need:
+                    need.add(p)
+                    p = self.parent[p]
+            self._need[wanted] = need
+        return need
 
     def _shape(self, i: int, scope: Sequence[int]) -> tuple[int, ...]:
         return tuple(self.sizes[v] if v in scope else 1 for v in self.cliques[i])
@@ -353,24 +372,19 @@ class JunctionTree:
             if home < 0:
                 total *= float(table)
         count = len(self.cliques)
-        base: list[np.ndarray] = [np.ones(())] * count
-        up: list[np.ndarray] = [np.ones(())] * count
+        base: list[np.ndarray] = [self._ones[i] for i in range(count)]
+        up: list[np.ndarray] = list(base)
         for i in range(count):  # elimination order: children come first
-            here = np.ones([1] * len(self.cliques[i]))
+            here = base[i]
             for t, shape in self._assigned[i]:
                 here = here * tables[t].reshape(shape)
             base[i] = here
             for c, where in self._from_child[i].items():
                 here = here * self._view(up[c], where)
-            up[i] = here.sum(axis=self.cliques[i].index(self.variables[i]))
+            up[i] = here.sum(axis=self._own_axis[i])
             if self.parent[i] < 0:
                 total *= float(up[i])
-        need = set(wanted)
-        for i in wanted:  # every clique on the way from a root to a wanted one
-            p = self.parent[i]
-            while p >= 0 and p not in need:
-                need.add(p)
-                p = self.parent[p]
+        need = self._needed(tuple(wanted))
         beliefs: dict[int, np.ndarray] = {}
         for i in reversed(range(count)):  # parents first
             if i not in need:
@@ -385,7 +399,7 @@ class JunctionTree:
                     for o, where in kids.items():
                         if o != c:
                             others = others * self._view(up[o], where)
-                    beliefs[-1 - c] = np.sum(others, axis=self._axes(i, self._sep[c]))
+                    beliefs[-1 - c] = np.sum(others, axis=self._to_child[c])
             if i in wanted:
                 full = inner
                 for c, where in kids.items():
