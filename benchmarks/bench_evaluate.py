@@ -21,8 +21,8 @@ import time
 import numpy as np
 
 from vigia.decision import make_decisor
+from vigia.formats.embedded import robot_model
 from vigia.model import POMDP
-from vigia.model.robot import robot_model
 from vigia.sim.evaluation import evaluate
 from vigia.sim.events import CommonDraws
 from vigia.sim.simulator import Simulator, standard_starts

@@ -24,7 +24,7 @@ from tqdm import tqdm
 from vigia.bench.nav2 import run_nav2
 from vigia.bench.runner import run_scenario
 from vigia.bench.scenario import load_scenario, scenario_names
-from vigia.model.robot import robot_model
+from vigia.formats.embedded import robot_model
 
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
 

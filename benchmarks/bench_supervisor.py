@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vigia.model.robot import robot_model
+from vigia.formats.embedded import robot_model
 from vigia.monitors import load_monitors
 from vigia.ros import BagRecorder, read_bag, replay
 from vigia.supervisor import (

@@ -13,6 +13,7 @@ from vigia.belief.factored import (
     observation_values,
 )
 from vigia.errors import ImpossibleObservationError, ModelError, UnknownNameError
+from vigia.formats.embedded import robot_factored, robot_model
 from vigia.model.factored import (
     AnyOf,
     Component,
@@ -22,7 +23,6 @@ from vigia.model.factored import (
     ObservationRule,
     TransitionRule,
 )
-from vigia.model.robot import robot_factored, robot_model
 
 
 def _run(model, updater, filters, rng, steps):

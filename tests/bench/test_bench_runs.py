@@ -8,7 +8,7 @@ import pytest
 from vigia.bench.runner import BenchRun, run_scenario
 from vigia.bench.scenario import load_scenario
 from vigia.bench.world import BenchWorld
-from vigia.model.robot import robot_model
+from vigia.formats.embedded import robot_model
 from vigia.supervisor import AdapterError
 
 

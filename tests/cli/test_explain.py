@@ -8,7 +8,7 @@ import pytest
 
 from vigia.cli import main
 from vigia.explain import load_script, shipped_scripts
-from vigia.model.robot import robot_model
+from vigia.formats.embedded import robot_model
 
 PAPER = {
     "blocked-corridor": "FP FP FP GO NP FP FP FP",

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from vigia.cli import main
 from vigia.formats.cassandra import read_pomdp
+from vigia.formats.embedded import robot_model
 from vigia.model.pomdp import differences
-from vigia.model.robot import robot_model
 
 
 def test_show_prints_structure_and_the_stated_fraction(capsys):

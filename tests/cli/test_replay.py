@@ -11,7 +11,7 @@ import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from vigia.cli import main
-from vigia.model.robot import robot_model
+from vigia.formats.embedded import robot_model
 from vigia.ros import BagRecorder
 from vigia.ros import messages as m
 from vigia.supervisor import (

@@ -11,8 +11,7 @@ from vigia.core.alpha import AlphaVectors
 from vigia.decision import solved_decisor
 from vigia.decision.factored import make_factored_decisor
 from vigia.errors import ConfigError, UnknownNameError
-from vigia.model.generated import generated_model
-from vigia.model.robot import robot_factored, robot_model
+from vigia.formats.embedded import generated_model, robot_factored, robot_model
 
 
 def _beliefs(steps=60, seed=0):

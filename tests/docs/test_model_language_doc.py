@@ -10,9 +10,10 @@ import pytest
 from vigia.decision import solved_decisor
 from vigia.errors import ParseError
 from vigia.explain import parse_script, replay
+from vigia.formats.embedded import robot_factored, robot_model
 from vigia.formats.factored import parse_factored
 from vigia.model.pomdp import consistency_problems
-from vigia.model.robot import robot_factored, robot_model, robot_text
+from vigia.model.robot import robot_text
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "model-language.md"
 BLOCK = re.compile(r"^```([^\n]*)\n(.*?)^```$", re.S | re.M)

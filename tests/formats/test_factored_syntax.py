@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from vigia.errors import ModelError, ParseError, VigiaError
 from vigia.formats import load_factored, load_model
+from vigia.formats.embedded import robot_factored
 from vigia.formats.factored import dump_factored, is_factored, parse_factored, read_factored
 from vigia.model.factored import (
     AnyOf,
@@ -22,7 +23,6 @@ from vigia.model.factored import (
     RewardRule,
     TransitionRule,
 )
-from vigia.model.robot import robot_factored
 
 EVERY_FORM = """
 # every statement form once

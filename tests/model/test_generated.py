@@ -8,8 +8,9 @@ import pytest
 from vigia.belief import BeliefUpdater
 from vigia.belief.factored import FactoredFilter, observation_values
 from vigia.errors import ConfigError, MemoryBudgetError
+from vigia.formats.embedded import generated_model
 from vigia.formats.factored import parse_factored
-from vigia.model.generated import FAMILY, generated_model, generated_text
+from vigia.model.generated import FAMILY, generated_text
 
 
 @pytest.mark.parametrize("n", FAMILY)

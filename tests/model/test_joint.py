@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from vigia.errors import UnknownNameError
+from vigia.formats.embedded import robot_model
 from vigia.model.factored import Component, FactoredModel
 from vigia.model.joint import (
     component_marginals,
@@ -13,7 +14,6 @@ from vigia.model.joint import (
     observation_index,
     state_components,
 )
-from vigia.model.robot import robot_model
 
 
 def test_state_components_of_robot_states():

@@ -10,10 +10,11 @@ from vigia.decision import solved_decisor
 from vigia.explain import load_script, replay
 from vigia.formats import load_model
 from vigia.formats.cassandra import read_pomdp, write_pomdp
+from vigia.formats.embedded import robot_factored, robot_model
 from vigia.formats.lexer import tokenize
 from vigia.model.joint import observation_components
 from vigia.model.pomdp import consistency_problems, differences
-from vigia.model.robot import robot_factored, robot_model, robot_text
+from vigia.model.robot import robot_text
 from vigia.solvers.mdp import value_iteration
 
 TABLE1 = ("NNP", "HP", "RT", "PP", "WD", "LST", "NNA")

@@ -9,7 +9,7 @@ import math
 import pytest
 from rosbags.rosbag2 import Reader
 
-from vigia.model.robot import robot_model
+from vigia.formats.embedded import robot_model
 from vigia.monitors import LoopMonitor, MotionProgressMonitor
 from vigia.ros import BagError, BagRecorder, Recording, read_bag, recorded_setup, replay
 from vigia.ros.messages import TYPESTORE

@@ -6,7 +6,7 @@ import dataclasses
 
 from vigia.bench.runner import run_scenario
 from vigia.bench.scenario import load_scenario
-from vigia.model.robot import robot_model
+from vigia.formats.embedded import robot_model
 from vigia.ros import BagRecorder, read_bag, replay
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vigia.errors import MemoryBudgetError
-from vigia.model.robot import robot_factored, robot_model
+from vigia.formats.embedded import robot_factored, robot_model
 from vigia.solvers.factored import factored_comdp
 from vigia.solvers.mdp import value_iteration
 

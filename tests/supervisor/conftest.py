@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from vigia.formats.embedded import robot_model
 from vigia.model import POMDP
-from vigia.model.robot import robot_model
 from vigia.supervisor import ActionOutcome, FakeAdapter, SimulatedClock, Telemetry
 
 SPEED = 0.3

@@ -11,16 +11,15 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar, Protocol
 
 import numpy as np
 
 from vigia.bench.controller import HEADINGS, MARGIN, PathFollower, free_distance
+from vigia.bench.navigation import Navigation
+from vigia.bench.simulation import RobotSpec, Simulation
 from vigia.core.telemetry import ActionOutcome
 from vigia.monitors.geometry import wrap_angle
-
-if TYPE_CHECKING:
-    from vigia.bench.world import BenchWorld
 
 Command = tuple[float, float]
 STOP: Command = (0.0, 0.0)
@@ -52,12 +51,39 @@ class BehaviorSpec:
     look_period: float = 10.0
 
 
+class _Steps(Protocol):
+    step_time: float
+
+
+class World(Protocol):
+    """What a behavior reads and does of the world it runs in
+    (:class:`vigia.bench.world.BenchWorld`, which makes the behaviors)."""
+
+    behavior_spec: BehaviorSpec
+    robot_spec: RobotSpec
+    nav: Navigation
+    sim: Simulation
+    points: np.ndarray
+
+    @property
+    def scenario(self) -> _Steps: ...
+    @property
+    def time(self) -> float: ...
+    def end_task(self, ended: str) -> None: ...
+    def truly_at_goal(self) -> bool: ...
+    def repair(self) -> str: ...
+    def relocalize(self) -> None: ...
+    def mark_seen(self, reach: float) -> None: ...
+    def localization_error(self) -> tuple[float, float]: ...
+    def point_ahead(self, distance: float) -> tuple[float, float]: ...
+
+
 class Behavior(ABC):
     """One action being carried out; ``outcome`` is set when it is done."""
 
     action: ClassVar[str]
 
-    def __init__(self, world: BenchWorld) -> None:
+    def __init__(self, world: World) -> None:
         self.world = world
         self.spec = world.behavior_spec
         self.started = world.time
@@ -119,7 +145,7 @@ class GoOpening(Behavior):
 
     action = "GO"
 
-    def __init__(self, world: BenchWorld) -> None:
+    def __init__(self, world: World) -> None:
         super().__init__(world)
         robot = world.robot_spec
         controller = replace(world.nav.follower.spec, room=0.4, slow_distance=0.5,
@@ -180,7 +206,7 @@ class MoveAway(Behavior):
 
     action = "MA"
 
-    def __init__(self, world: BenchWorld) -> None:
+    def __init__(self, world: World) -> None:
         super().__init__(world)
         self.origin = world.nav.pose.copy()
         self.heading: float | None = None

@@ -8,13 +8,14 @@ or plain by its content (:func:`vigia.formats.factored.is_factored`), never by i
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from vigia.errors import VigiaError
+from vigia.formats.cassandra import read_pomdp
+from vigia.formats.embedded import robot_factored
+from vigia.formats.factored import is_factored, parse_factored
+from vigia.formats.files import write_text as write_text  # its old path, kept
 from vigia.model import POMDP
-
-if TYPE_CHECKING:
-    from vigia.model.factored import FactoredModel
+from vigia.model.factored import FactoredModel
 
 __all__ = ["EMBEDDED", "load_factored", "load_model"]
 
@@ -24,11 +25,7 @@ EMBEDDED = ("robot",)
 
 def load_factored(spec: str | Path | None = None) -> FactoredModel | None:
     """The factored model ``spec`` names (as :func:`load_model`), or ``None`` for a plain file."""
-    from vigia.formats.factored import is_factored, parse_factored
-
     if spec is None or str(spec) in EMBEDDED:
-        from vigia.model.robot import robot_factored
-
         return robot_factored()
     path = Path(spec)
     try:
@@ -39,19 +36,10 @@ def load_factored(spec: str | Path | None = None) -> FactoredModel | None:
     return parse_factored(text, source=str(path)) if is_factored(text) else None
 
 
-def write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` (UTF-8); a path that cannot be written is a VigiaError."""
-    try:
-        Path(path).write_text(text, encoding="utf-8")
-    except OSError as error:
-        raise VigiaError(f"{path}: cannot write it: {error.strerror or error}") from None
-
-
 def load_model(spec: str | Path | None = None) -> POMDP:
     """The model ``spec`` names: ``None`` or ``"robot"`` (the embedded robot model), or a file."""
     factored = load_factored(spec)
     if factored is not None:
         return factored.compile()
-    from vigia.formats.cassandra import read_pomdp
-
     return read_pomdp(Path(spec))  # type: ignore[arg-type]
+

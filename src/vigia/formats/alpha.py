@@ -17,9 +17,9 @@ from xml.parsers import expat
 
 import numpy as np
 
-from vigia.decision.alpha import AlphaVectors
+from vigia.core.alpha import AlphaVectors
 from vigia.errors import ParseError, VigiaError
-from vigia.formats import write_text
+from vigia.formats.files import write_text
 from vigia.formats.lexer import Token, tokenize
 
 _INDEX = re.compile(r"\+?\d+")

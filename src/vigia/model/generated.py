@@ -16,10 +16,9 @@ exceptions never fire.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from typing import Any
 
 from vigia.errors import ConfigError
-from vigia.model.factored import FactoredModel
 from vigia.model.robot import robot_text
 
 #: The sizes the issue asks for (``n`` components in all).
@@ -100,9 +99,11 @@ def generated_text(n: int) -> str:
     return base.replace(anchor, head, 1) + "\n".join(rules) + "\n"
 
 
-@cache
-def generated_model(n: int) -> FactoredModel:
-    """The family's model with ``n`` components, parsed from :func:`generated_text` (once)."""
-    from vigia.formats.factored import parse_factored
+def __getattr__(name: str) -> Any:
+    """``generated_model`` moved to :mod:`vigia.formats.embedded` (parsing is the formats
+    layer's); this session-only shim keeps the old path. Remove after the session."""
+    if name == "generated_model":
+        import vigia.formats.embedded as embedded  # the shim's allowed back-arrow
 
-    return parse_factored(generated_text(n), source=f"generated-{n}.pomdp")
+        return embedded.generated_model
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from vigia.errors import ModelError, UnknownNameError
+from vigia.model.rewards import WILDCARD, RewardRules, expected_rewards
 
 Matrix = np.ndarray | sp.csr_array
 Storage = Literal["auto", "dense", "sparse"]
@@ -27,7 +28,6 @@ Storage = Literal["auto", "dense", "sparse"]
 ROW_TOLERANCE = 1e-5
 #: Above this many numbers per action, ``auto`` storage goes sparse when the matrix is sparse.
 DENSE_LIMIT = 4_000_000
-WILDCARD = -1
 
 
 def default_memory_budget() -> int:
@@ -36,46 +36,6 @@ def default_memory_budget() -> int:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
     except (ValueError, OSError, AttributeError):
         return 8 << 30
-
-
-@dataclass(frozen=True, eq=False)
-class RewardRules:
-    """Rewards ``R(a, s, s', z)`` as Cassandra's format states them.
-
-    Entries in file order; ``WILDCARD`` (-1) in a position matches every index; where several
-    entries match, the last one wins; where none does, the reward is 0. Values are rewards (a
-    ``values: cost`` file is negated on reading).
-    """
-
-    action: np.ndarray
-    state: np.ndarray
-    next_state: np.ndarray
-    observation: np.ndarray
-    value: np.ndarray
-
-    @staticmethod
-    def from_rows(rows: list[tuple[int, int, int, int, float]]) -> RewardRules:
-        table = np.array(rows, dtype=np.float64).reshape(-1, 5)
-        idx = table[:, :4].astype(np.int64)
-        return RewardRules(idx[:, 0], idx[:, 1], idx[:, 2], idx[:, 3], table[:, 4].copy())
-
-    def __len__(self) -> int:
-        return int(self.value.shape[0])
-
-    def rows(self) -> list[tuple[int, int, int, int, float]]:
-        return [
-            (int(a), int(s), int(s2), int(z), float(v))
-            for a, s, s2, z, v in zip(
-                self.action, self.state, self.next_state, self.observation, self.value,
-                strict=True,
-            )
-        ]
-
-    def same_as(self, other: RewardRules) -> bool:
-        return all(
-            np.array_equal(getattr(self, f), getattr(other, f))
-            for f in ("action", "state", "next_state", "observation", "value")
-        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,9 +73,7 @@ class POMDP:
     @cached_property
     def R(self) -> np.ndarray:
         """Expected immediate reward ``R[a, s]``, shape ``(A, S)``."""
-        from vigia.model.rewards import expected_rewards
-
-        return expected_rewards(self)
+        return expected_rewards(self.rewards, self.T, self.O, self.num_states)
 
     def _lookup(self, kind: str, names: tuple[str, ...], name: str) -> int:
         table = self._index.get(kind)

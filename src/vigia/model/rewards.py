@@ -1,21 +1,61 @@
-"""Expected immediate rewards ``R(a, s)`` from Cassandra-style reward entries ``R(a, s, s', z)``."""
+"""Rewards as Cassandra's format states them (``R(a, s, s', z)`` entries with wildcards), and the
+expected immediate rewards ``R(a, s)`` they give."""
 
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Callable
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
-from vigia.model.pomdp import WILDCARD
-
-if TYPE_CHECKING:
-    from vigia.model.pomdp import POMDP
+#: An entry's index that matches every index.
+WILDCARD = -1
 
 
-def expected_rewards(model: POMDP) -> np.ndarray:
+@dataclass(frozen=True, eq=False)
+class RewardRules:
+    """Rewards ``R(a, s, s', z)`` as Cassandra's format states them.
+
+    Entries in file order; ``WILDCARD`` (-1) in a position matches every index; where several
+    entries match, the last one wins; where none does, the reward is 0. Values are rewards (a
+    ``values: cost`` file is negated on reading).
+    """
+
+    action: np.ndarray
+    state: np.ndarray
+    next_state: np.ndarray
+    observation: np.ndarray
+    value: np.ndarray
+
+    @staticmethod
+    def from_rows(rows: list[tuple[int, int, int, int, float]]) -> RewardRules:
+        table = np.array(rows, dtype=np.float64).reshape(-1, 5)
+        idx = table[:, :4].astype(np.int64)
+        return RewardRules(idx[:, 0], idx[:, 1], idx[:, 2], idx[:, 3], table[:, 4].copy())
+
+    def __len__(self) -> int:
+        return int(self.value.shape[0])
+
+    def rows(self) -> list[tuple[int, int, int, int, float]]:
+        return [
+            (int(a), int(s), int(s2), int(z), float(v))
+            for a, s, s2, z, v in zip(
+                self.action, self.state, self.next_state, self.observation, self.value,
+                strict=True,
+            )
+        ]
+
+    def same_as(self, other: RewardRules) -> bool:
+        return all(
+            np.array_equal(getattr(self, f), getattr(other, f))
+            for f in ("action", "state", "next_state", "observation", "value")
+        )
+
+
+def expected_rewards(rules: RewardRules, T: Sequence[np.ndarray | sp.csr_array],
+                     O: Sequence[np.ndarray | sp.csr_array], num_states: int) -> np.ndarray:
     """``R[a, s] = sum_{s', z} T(s'|s,a) O(z|a,s') R(a,s,s',z)`` with last-entry-wins semantics.
 
     Entries that do not depend on ``s'`` or ``z`` are resolved in bulk. For a state that also has
@@ -23,8 +63,7 @@ def expected_rewards(model: POMDP) -> np.ndarray:
     the last one back, each adding its value on the part of the (s', z) mass that no later entry
     covers; so the cost follows the number of entries, not ``S * S * Z``.
     """
-    rules = model.rewards
-    S, A = model.num_states, model.num_actions
+    S, A = num_states, len(T)
     R = np.zeros((A, S))
     for a in range(A):
         pos = np.flatnonzero((rules.action == a) | (rules.action == WILDCARD))
@@ -42,10 +81,10 @@ def expected_rewards(model: POMDP) -> np.ndarray:
         if wild.size:
             last = np.maximum(last, wild[-1])
         base = np.where(last >= 0, val[np.maximum(last, 0)], 0.0)
-        T = model.T[a]
-        O = model.O[a].toarray() if sp.issparse(model.O[a]) else model.O[a]
-        o_mass = O.sum(axis=1)
-        R[a] = base * np.asarray(T @ o_mass).ravel()
+        Ta = T[a]
+        Oa = O[a].toarray() if sp.issparse(O[a]) else O[a]
+        o_mass = Oa.sum(axis=1)
+        R[a] = base * np.asarray(Ta @ o_mass).ravel()
         detail = np.flatnonzero(~flat)
         if detail.size == 0:
             continue
@@ -60,9 +99,9 @@ def expected_rewards(model: POMDP) -> np.ndarray:
             after = sorted([j for j in wild_detail if j > last[s]]
                            + [j for j in per_state.get(s, ()) if j > last[s]])
             if after:
-                idx, prob = _row(T, s)
+                idx, prob = _row(Ta, s)
                 R[a, s] += _overrides(after[::-1], nxt, obs, val, float(base[s]), idx, prob,
-                                      O, o_mass)
+                                      Oa, o_mass)
     return R
 
 

@@ -1,16 +1,14 @@
 """The paper's robot supervision model, compiled from the embedded factored file.
 
 ``src/vigia/data/robot.pomdp`` states it in vigia's factored language, every number commented
-with its reason; :func:`robot_model` is the flat 128 x 7 x 64 POMDP every part of vigia uses.
+with its reason; :func:`vigia.formats.embedded.robot_model` is the flat 128 x 7 x 64 POMDP every
+part of vigia uses.
 """
 
 from __future__ import annotations
 
-from functools import cache
 from importlib.resources import files
-
-from vigia.model.factored import FactoredModel
-from vigia.model.pomdp import POMDP
+from typing import Any
 
 #: The embedded file, as ``load_model`` and ``vigia model show`` name it.
 ROBOT_SOURCE = "robot.pomdp"
@@ -21,14 +19,11 @@ def robot_text() -> str:
     return files("vigia.data").joinpath(ROBOT_SOURCE).read_text(encoding="utf-8")
 
 
-@cache
-def robot_factored() -> FactoredModel:
-    """The paper's model as a :class:`FactoredModel` (parsed once)."""
-    from vigia.formats.factored import parse_factored
+def __getattr__(name: str) -> Any:
+    """``robot_factored`` and ``robot_model`` moved to :mod:`vigia.formats.embedded` (parsing is
+    the formats layer's); this session-only shim keeps the old path. Remove after the session."""
+    if name in ("robot_factored", "robot_model"):
+        import vigia.formats.embedded as embedded  # the shim's allowed back-arrow
 
-    return parse_factored(robot_text(), source=ROBOT_SOURCE)
-
-
-def robot_model() -> POMDP:
-    """The paper's model compiled to the flat POMDP (cached): 128 states, 7 actions, 64 obs."""
-    return robot_factored().compile()
+        return getattr(embedded, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -35,12 +35,12 @@ from typing import Any, Literal
 
 from tqdm import tqdm
 
+import vigia.ros.messages as m
 from vigia.core.telemetry import Telemetry
 from vigia.errors import VigiaError, did_you_mean
 from vigia.extras import require
 from vigia.monitors.base import DEFAULT_MAX_GAP
 from vigia.monitors.geometry import compose
-from vigia.ros import messages as m
 
 Reader = require("ros", "rosbags.rosbag2").Reader
 ReaderError = require("ros", "rosbags.rosbag2.errors").ReaderError

@@ -21,9 +21,9 @@ from typing import Any, Literal
 
 import numpy as np
 
+import vigia.ros.messages as m
 from vigia.core.telemetry import Telemetry
 from vigia.extras import require
-from vigia.ros import messages as m
 from vigia.ros.bag import NAV2_TOPICS, VIGIA_END, VIGIA_RUN, VIGIA_STEP, BagError, Topics
 from vigia.supervisor.trace import StepRecord
 

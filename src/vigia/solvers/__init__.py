@@ -13,15 +13,15 @@ from typing import Any
 
 from vigia.errors import UnknownNameError
 from vigia.model import POMDP
-from vigia.solvers import pointbased
 from vigia.solvers.mdp import MDPConvergenceWarning, MDPSolution, value_iteration
 from vigia.solvers.pointbased import PointBasedResult
+from vigia.solvers.pointbased import solve as point_based
 
 #: Every solver :func:`solve` knows, by name.
 SOLVERS: dict[str, Callable[..., Any]] = {
     "comdp": value_iteration,
-    "hsvi": lambda model, **options: pointbased.solve(model, solver="hsvi", **options),
-    "perseus": lambda model, **options: pointbased.solve(model, solver="perseus", **options),
+    "hsvi": lambda model, **options: point_based(model, solver="hsvi", **options),
+    "perseus": lambda model, **options: point_based(model, solver="perseus", **options),
 }
 
 
