@@ -4,8 +4,9 @@
 module may import its own package and the packages of lower layers, never one of its own layer
 or above: a new back-arrow fails here, at the line that makes it. Imports under
 ``TYPE_CHECKING`` count too (a type is a dependency). An import of vigia inside a function is
-allowed only in the command line (which loads each command's layers when it runs) and in the
-session-only shims of ``SHIMS``.
+allowed only in the command line (which loads each command's layers when it runs), for the
+packages that need an extra (``NEEDS_EXTRA``: a module that uses one only sometimes imports
+without it) and in the session-only shims of ``SHIMS``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("supervisor",),
     ("sim", "explain"),
     ("ros", "bench"),
+    ("learn",),
     ("plots",),
     ("testing",),
     ("cli",),
@@ -37,6 +39,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 #: Remove them (and this list) once every branch imports the new paths.
 SHIMS = {("vigia.model.robot", "vigia.formats.embedded"),
          ("vigia.model.generated", "vigia.formats.embedded")}
+#: The packages that import an optional extra (vigia.extras): lower code may load them late.
+NEEDS_EXTRA = frozenset({"bench", "ros", "plots"})
 LEVEL = {package: level for level, packages in enumerate(LAYERS) for package in packages}
 
 
@@ -84,7 +88,7 @@ def back_arrows(edges: dict[str, list[tuple[str, int, bool]]]) -> list[str]:
             where = f"{module}:{line}: imports {target}"
             if (module, target) in SHIMS:
                 continue
-            if inside and here != "cli":
+            if inside and here != "cli" and there not in NEEDS_EXTRA:
                 problems.append(f"{where} inside a function (import it at the top; a cycle "
                                 "that forces this is a layering problem)")
             if here == "" or here == there:

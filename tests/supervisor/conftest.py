@@ -60,9 +60,9 @@ def robot() -> POMDP:
 
 @pytest.fixture
 def corridor():  # type: ignore[no-untyped-def]
-    """``make(blocked=True, until=60.0, outcomes=...) -> (clock, adapter)``."""
-    def make(blocked: bool = True, until: float = 60.0, outcomes=CORRIDOR_OUTCOMES):  # type: ignore[no-untyped-def]
+    """``make(blocked=True, until=60.0, outcomes=..., adapter=FakeAdapter) -> (clock, adapter)``."""
+    def make(blocked: bool = True, until: float = 60.0, outcomes=CORRIDOR_OUTCOMES,  # type: ignore[no-untyped-def]
+             adapter=FakeAdapter):
         clock = SimulatedClock()
-        return clock, FakeAdapter(clock, BlockedCorridor(blocked), outcomes=outcomes,
-                                  until=until)
+        return clock, adapter(clock, BlockedCorridor(blocked), outcomes=outcomes, until=until)
     return make

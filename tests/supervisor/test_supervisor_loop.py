@@ -11,7 +11,12 @@ import pytest
 from vigia.belief import BeliefUpdater
 from vigia.decision import MostLikelyState
 from vigia.errors import ConfigError, ParseError
-from vigia.model.joint import component_marginals
+from vigia.model.joint import (
+    component_marginals,
+    observable_components,
+    observation_components,
+    observation_index,
+)
 from vigia.monitors import Monitor, MotionProgressMonitor, ProgressMonitor, load_monitors
 from vigia.solvers.mdp import value_iteration
 from vigia.supervisor import (
@@ -228,9 +233,6 @@ def test_configuration_errors(robot, corridor, tmp_path):
     with pytest.raises(ConfigError, match=r"monitor EPS reports 'XYZ', which is no observation "
                                           r"component of robot.pomdp \(it has ALT, BO, EPM"):
         Supervisor(robot, adapter, clock=clock, monitors=[ProgressMonitor(component="XYZ")])
-    no_fp = dataclasses.replace(robot, actions=("GO", *robot.actions[1:]))
-    with pytest.raises(ConfigError, match="needs a Follow Path action 'FP'"):
-        Supervisor(no_fp, adapter, clock=clock, monitors=[])
     with pytest.raises(ConfigError, match=r"fp_step .* must be at least one tick"):
         SupervisorConfig(tick=1.0, fp_step=0.5)
     with pytest.raises(ConfigError, match=r"action_timeout.GO must be a number above 0"):
@@ -275,3 +277,34 @@ def test_ignored_counts_are_per_run(robot):
     first = run()
     assert first.ignored["EPS"] == {"out_of_order": 9, "duplicate": 1}
     assert run().ignored == first.ignored
+
+
+def test_the_nominal_action_and_the_monitors_it_runs_come_from_the_model(robot, corridor):
+    """No action name is built in: renamed, Follow Path is still the model's nominal (first)
+    action with the monitors O lets it observe; where O says FP cannot produce EPM, the EPM
+    monitor never runs."""
+    clock, adapter = corridor()
+    plain = Supervisor(robot, adapter, clock=clock).run(seed=1)
+    renamed = dataclasses.replace(robot, actions=("NAV", *robot.actions[1:]))
+
+    class Renaming(FakeAdapter):
+        def start(self, action):  # the corridor's script knows FP
+            super().start("FP" if action == "NAV" else action)
+
+    clock, adapter = corridor(adapter=Renaming)
+    result = Supervisor(renamed, adapter, clock=clock).run(seed=1)
+    assert [a.replace("NAV", "FP") for a in result.actions] == plain.actions
+    assert [s.observation for s in result.steps] == [s.observation for s in plain.steps]
+
+    fp, O = robot.action_index("FP"), [robot.dense_O(a).copy() for a in range(7)]
+    for z in range(robot.num_observations):
+        parts = observation_components(robot, z)
+        if "EPM" in parts:
+            O[fp][:, observation_index(robot, parts - {"EPM"})] += O[fp][:, z]
+            O[fp][:, z] = 0.0
+    deaf = dataclasses.replace(robot, O=tuple(O))
+    assert "EPM" not in observable_components(deaf, fp)
+    clock, adapter = corridor()
+    result = Supervisor(deaf, adapter, clock=clock).run(seed=1, duration=30.0)
+    assert not any(s.monitor == "EPM" for step in result.steps for s in step.symptoms)
+    assert any(s.monitor == "EPM" for step in plain.steps for s in step.symptoms)

@@ -20,8 +20,9 @@ from vigia.belief.factored import FactoredFilter
 from vigia.model import POMDP
 from vigia.model.factored import FactoredModel
 from vigia.model.joint import (
+    all_observation_components,
     component_marginals,
-    observation_components,
+    observable_components,
     observation_index,
     top_states,
 )
@@ -40,6 +41,11 @@ class BeliefEngine(Protocol):
 
     def observable(self) -> frozenset[str]:
         """The observation components some action can observe."""
+        ...
+
+    def observed_by(self, action: int) -> frozenset[str]:
+        """The observation components ``action`` can observe (the supervisor runs the monitors
+        that report one of them while ``action`` runs)."""
         ...
 
     def observation(self, fired: Iterable[str]) -> object:
@@ -76,8 +82,10 @@ class FlatEngine(BeliefUpdater):
         return np.asarray(self.model.start, dtype=np.float64).copy()
 
     def observable(self) -> frozenset[str]:
-        return frozenset(c for z in range(self.model.num_observations)
-                         for c in observation_components(self.model, z))
+        return frozenset(all_observation_components(self.model))
+
+    def observed_by(self, action: int) -> frozenset[str]:
+        return observable_components(self.model, action)
 
     def observation(self, fired: Iterable[str]) -> int:
         return observation_index(self.model, fired)

@@ -569,6 +569,10 @@ class FactoredFilter:
         """The observation components some action observes (the monitors' may report)."""
         return frozenset(c for names in self.model.observable.values() for c in names)
 
+    def observed_by(self, action: int) -> frozenset[str]:
+        """The observation components ``action`` can observe (the factored file's list)."""
+        return frozenset(self.model.observable.get(self.model.actions[action], ()))
+
     # -- the update ------------------------------------------------------------------------
 
     def predict(self, belief: FactoredBelief, action: int | str) -> FactoredBelief:

@@ -21,6 +21,7 @@ from vigia.errors import VigiaError, did_you_mean
 from vigia.learn.em import LearnError, Runs
 from vigia.model import POMDP
 from vigia.model.factored import FactoredModel
+from vigia.supervisor.trace import read_trace
 
 #: The observation a trace writes for an FP step without usable telemetry.
 UNOBSERVED = "unobserved"
@@ -138,8 +139,6 @@ def from_records(model: FactoredModel, records: Sequence[Mapping[str, Any]], sou
 
 def read_trace_runs(model: FactoredModel, path: str | Path) -> Runs:
     """The runs of the JSON-lines trace at ``path``."""
-    from vigia.supervisor.trace import read_trace
-
     try:
         records = read_trace(path)
     except OSError as error:

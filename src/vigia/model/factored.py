@@ -29,6 +29,7 @@ from vigia.model.pomdp import (
     POMDP,
     ROW_TOLERANCE,
     WILDCARD,
+    Parts,
     RewardRules,
     choose_storage,
     default_memory_budget,
@@ -357,6 +358,10 @@ class FactoredModel:
             O=O,
             rewards=_reward_rules([self.reward_table(a) for a in self.actions]),
             source=self.source,
+            parts=Parts(_labels(self.components), _joint_parts(self.components,
+                                                                 self.state_values),
+                        _labels(self.observation_components),
+                        _joint_parts(self.observation_components, self.observation_values)),
         )
         self._cache["pomdp"] = model
         return model
@@ -381,6 +386,19 @@ def _joint_names(
         parts = [c.label(int(v)) for c, v in zip(components, row, strict=True)]
         names.append("_".join(p for p in parts if p) or empty)
     return tuple(names)
+
+
+def _labels(components: Sequence[Component]) -> tuple[str, ...]:
+    """Every non-nominal label of ``components``, in declaration order."""
+    return tuple(label for c in components for v in range(1, len(c.values))
+                 if (label := c.label(v)) is not None)
+
+
+def _joint_parts(components: Sequence[Component], values: np.ndarray
+                 ) -> tuple[frozenset[str], ...]:
+    """The labels true in each joint row of ``values``."""
+    return tuple(frozenset(p for c, v in zip(components, row, strict=True)
+                           if (p := c.label(int(v))) is not None) for row in values)
 
 
 def _product(factors: Sequence[np.ndarray], rows: int) -> np.ndarray:

@@ -38,6 +38,23 @@ def default_memory_budget() -> int:
         return 8 << 30
 
 
+@dataclass(frozen=True)
+class Parts:
+    """The components behind a model's joint states and observations, as structure.
+
+    ``state_components`` are the state components' labels in declaration order (a binary
+    component's name, ``NAME-VALUE`` for each non-nominal value of a multi-valued one);
+    ``states[s]`` the labels true in joint state ``s``; likewise ``observation_components`` and
+    ``observations[z]``, the components fired in joint observation ``z``. A factored model's
+    compile sets them; a plain file has none (see :mod:`vigia.model.joint`).
+    """
+
+    state_components: tuple[str, ...]
+    states: tuple[frozenset[str], ...]
+    observation_components: tuple[str, ...]
+    observations: tuple[frozenset[str], ...]
+
+
 @dataclass(frozen=True, eq=False)
 class POMDP:
     """A flat POMDP: named states, actions and observations, start belief, T, O and rewards."""
@@ -52,6 +69,8 @@ class POMDP:
     rewards: RewardRules
     #: Where the model came from (a file path, ``"<robot>"``), for messages.
     source: str = "<model>"
+    #: The components behind the joint names, where the model was compiled from a factored one.
+    parts: Parts | None = field(default=None, compare=False, repr=False)
     _index: dict[str, dict[str, int]] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -108,7 +127,7 @@ class POMDP:
             self.states, self.actions, self.observations, self.discount, self.start,
             tuple(choose_storage(m, storage) for m in self.T),
             tuple(choose_storage(m, storage) for m in self.O),
-            self.rewards, self.source,
+            self.rewards, self.source, self.parts,
         )
 
 

@@ -1,17 +1,21 @@
 """The supervisor: the one loop of vigia, at a fixed tick from an injected clock.
 
-Every tick it polls the adapter's telemetry and runs the monitors on it (during Follow Path), or
-polls the running recovery action's outcome. A POMDP step ends after ``fp_step`` seconds of FP,
-or when a recovery action reports its outcome or reaches its time limit. At the end of a step
-the fired monitors' components and the outcome's components form the joint observation; the
-belief is updated exactly (eq. 6 of the paper), the decisor picks the next action, every sink
+Every tick it polls the adapter's telemetry and runs on it the monitors that the running action
+can observe (the model's ``O`` says which components an action can produce: on the robot model,
+the monitors' during Follow Path only, Table 4 of the paper), or polls a recovery action's
+outcome. The model's nominal action (its first: FP on the robot) is what the robot does while
+nothing is wrong; its POMDP step ends after ``fp_step`` seconds. Any other action's step ends
+when it reports its outcome or reaches its time limit. A monitor is reset when an action it
+watches starts after one it did not. At the end of a step the fired monitors' components and
+the outcome's components form the joint observation, and :func:`vigia.supervisor.step.step`
+updates the belief (eq. 6 of the paper), lets the decisor observe and decide; every sink
 receives the step's record and the adapter is told the action.
 
 Failures are reported and handled, never hidden: a monitor that raises is disabled for the rest
-of the run and named in the step's ``events``; an FP step without usable telemetry keeps the
-predicted belief (no observation is not "no symptom"); an observation the model calls
-impossible keeps the predicted belief; an adapter that raises stops the run with
-:attr:`StopReason.ADAPTER_ERROR` and its message.
+of the run and named in the step's ``events``; a step whose monitors got no usable telemetry
+(and nothing fired) keeps the predicted belief (no observation is not "no symptom"); an
+observation the model calls impossible keeps the predicted belief; an adapter that raises stops
+the run with :attr:`StopReason.ADAPTER_ERROR` and its message.
 """
 
 from __future__ import annotations
@@ -37,7 +41,8 @@ from vigia.supervisor.config import SupervisorConfig
 from vigia.supervisor.step import step as supervision_step
 from vigia.supervisor.trace import Sink, StepRecord
 
-#: The nominal action, the only one during which monitors run (Table 4 of the paper).
+#: The robot model's nominal action, Follow Path (the bench and the bag replay name it; the loop
+#: takes the nominal action from the model).
 FOLLOW_PATH = "FP"
 
 
@@ -136,9 +141,10 @@ class Supervisor:
         self.sinks = list(sinks)
         #: Sinks that raised during the current run, reported in the events and the summary.
         self.sink_errors: list[str] = []
-        if FOLLOW_PATH not in model.actions:
-            raise ConfigError(f"{model.source}: the supervisor needs a Follow Path action "
-                              f"{FOLLOW_PATH!r}; the model's actions are {model.actions}")
+        #: The nominal action: the model's first (Table 2 of the paper lists FP first).
+        self.nominal = model.actions[0]
+        #: Per action, the observation components it can produce (from ``O``).
+        self._observed = [self.updater.observed_by(a) for a in range(len(model.actions))]
         observable = self.updater.observable()
         for m in self.monitors:
             if m.component not in observable:
@@ -215,21 +221,27 @@ class Supervisor:
 
     # -- one step --------------------------------------------------------------------------
 
+    def _watching(self, action: str) -> frozenset[str]:
+        """The observation components whose monitors run during ``action``."""
+        return self._observed[self.model.actions.index(action)]
+
     def _start(self, index: int, action: str, tick: int, t: float, *, previous: str | None,
                active: list[Monitor]) -> _Step:
-        limit = self.config.fp_step if action == FOLLOW_PATH else self.config.timeout(action)
+        limit = self.config.fp_step if action == self.nominal else self.config.timeout(action)
         step = _Step(index, action, tick + self.config.ticks(limit), t)
-        if action == FOLLOW_PATH and previous not in (None, FOLLOW_PATH):
+        if previous is not None:  # a run's start resets every monitor
+            now, before = self._watching(action), self._watching(previous)
             for m in active:
-                m.reset()
+                if m.component in now and m.component not in before:
+                    m.reset()
         self._adapter("start", action)
         return step
 
     def _advance(self, step: _Step, tick: int, new: list[Telemetry], active: list[Monitor],
                  finished: bool) -> tuple[str | None, ActionOutcome]:
         """Run this tick's work for ``step``; how the step ended (``None`` while it runs)."""
-        if step.action == FOLLOW_PATH:
-            self._monitor(step, new, active)
+        self._monitor(step, new, active)
+        if step.action == self.nominal:
             if finished:
                 return "finished", ActionOutcome()
             return ("period" if tick >= step.last_tick else None), ActionOutcome()
@@ -245,7 +257,10 @@ class Supervisor:
         return None, ActionOutcome()
 
     def _monitor(self, step: _Step, new: list[Telemetry], active: list[Monitor]) -> None:
-        for m in list(active):
+        """Give the ``new`` samples to the monitors of ``active`` that ``step``'s action lets
+        run; one that raises leaves ``active`` for the rest of the run."""
+        watching = self._watching(step.action)
+        for m in [m for m in active if m.component in watching]:
             for sample in new:
                 before = m.accepted
                 try:
@@ -266,7 +281,8 @@ class Supervisor:
         self._reported_sink_errors = len(self.sink_errors)
         fired = {s.component for s in step.symptoms.values()} | set(outcome.components)
         a = model.actions.index(step.action)
-        if step.action == FOLLOW_PATH and not step.usable and not fired:
+        monitored = any(m.component in self._watching(step.action) for m in self.monitors)
+        if monitored and not step.usable and not fired:
             events.append("no usable telemetry in this step: the belief is only predicted")
             z = None
         else:
