@@ -12,6 +12,7 @@ without it) and in the session-only shims of ``SHIMS``.
 from __future__ import annotations
 
 import ast
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -74,8 +75,14 @@ def package(module: str) -> str:
     return parts[1] if len(parts) > 1 else ""
 
 
+@cache
+def _graph() -> dict[str, tuple[tuple[str, int, bool], ...]]:
+    return {module_name(p): tuple(imports(p)) for p in sorted(SRC.rglob("*.py"))}
+
+
 def graph() -> dict[str, list[tuple[str, int, bool]]]:
-    return {module_name(p): imports(p) for p in sorted(SRC.rglob("*.py"))}
+    """Every module's vigia imports (a fresh copy: tests add edges to it)."""
+    return {m: list(found) for m, found in _graph().items()}
 
 
 def back_arrows(edges: dict[str, list[tuple[str, int, bool]]]) -> list[str]:

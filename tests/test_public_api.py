@@ -22,7 +22,7 @@ SURFACE = {
     "vigia.solvers": ["SOLVERS", "MDPConvergenceWarning", "MDPSolution", "PointBasedResult",
                       "solve", "value_iteration"],
     "vigia.decision": [
-        "STRATEGIES", "TIE_TOLERANCE", "AlphaVectorPolicy", "BeliefWeightedScore", "Decision",
+        "DECISORS", "STRATEGIES", "TIE_TOLERANCE", "AlphaVectorPolicy", "BeliefWeightedScore", "Decision",
         "Decisor", "DualMode", "MostLikelyState", "ObservingDecisor", "action_voting",
         "first_best", "make_decisor", "policy_votes", "qmdp", "solved_decisor",
     ],
@@ -31,6 +31,11 @@ SURFACE = {
         "run_nav2", "run_scenario", "scenario_names",
     ],
     "vigia.plots": ["PALETTE", "new_figure", "save_figure"],
+    "vigia.testing": ["CheckFailed", "check_adapter", "check_decisor", "check_model",
+                      "check_monitor", "check_solver"],
+    "vigia.extras": ["EXTRAS", "MissingExtraError", "require"],
+    "vigia.core.registry": ["Registry"],
+    "vigia.supervisor.step": ["StepResult", "step"],
 }
 
 

@@ -47,3 +47,6 @@ def require(extra: str, module: str) -> ModuleType:
         if error.name is not None and error.name.partition(".")[0] == top:
             raise MissingExtraError(extra, module) from None
         raise  # the package is there but broken: its own error says more
+
+
+__all__ = ["EXTRAS", "MissingExtraError", "require"]

@@ -7,7 +7,11 @@ path of the command line and the supervisor: it solves what the strategy needs, 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
+
 from vigia.core.alpha import AlphaVectors
+from vigia.core.registry import Registry
 from vigia.decision.alpha import AlphaVectorPolicy
 from vigia.decision.base import TIE_TOLERANCE, Decision, Decisor, ObservingDecisor, first_best
 from vigia.decision.comdp import (
@@ -18,7 +22,7 @@ from vigia.decision.comdp import (
     qmdp,
 )
 from vigia.decision.dual import DualMode
-from vigia.errors import ConfigError, UnknownNameError
+from vigia.errors import ConfigError
 from vigia.model import POMDP
 from vigia.solvers.mdp import MDPSolution, value_iteration
 
@@ -33,20 +37,8 @@ STRATEGIES: tuple[str, ...] = (
 )
 
 
-def make_decisor(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
-                 threshold: float | None = None, alpha: AlphaVectors | None = None
-                 ) -> Decisor:
-    """The decisor ``name`` for ``model``.
-
-    ``mdp`` is the COMDP solution the COMDP strategies act by (``solve(model, "comdp")``);
-    ``threshold`` is the normalized entropy K in [0, 1] of the D-/A- strategies; ``alpha`` the
-    :class:`~vigia.core.alpha.AlphaVectors` that POLICY acts by.
-    """
-    if name == "OMNI":
-        raise ConfigError("OMNI reads the true state, which only a simulator knows: it is the "
-                          "simulator's oracle (vigia.sim.Omniscient), not a decisor")
-    if name not in STRATEGIES:
-        raise UnknownNameError("strategy", name, STRATEGIES)
+def _builtin(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
+             threshold: float | None = None, alpha: AlphaVectors | None = None) -> Decisor:
     mode, _, inner = name.rpartition("-")
     if threshold is None and mode:
         raise ConfigError(f"{name} needs an entropy threshold K in [0, 1]")
@@ -67,16 +59,40 @@ def make_decisor(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
     return DualMode(model, base, mdp.policy, threshold, "state" if mode == "D" else "action")
 
 
+#: Every decision strategy by name: vigia's (:data:`STRATEGIES`), then plugins' (entry points of
+#: group ``vigia.decisors``, each ``f(model, *, mdp, threshold, alpha) -> Decisor``).
+DECISORS: Registry[Callable[..., Decisor]] = Registry(
+    "strategy", "vigia.decisors", {name: partial(_builtin, name) for name in STRATEGIES})
+
+
+def make_decisor(name: str, model: POMDP, *, mdp: MDPSolution | None = None,
+                 threshold: float | None = None, alpha: AlphaVectors | None = None
+                 ) -> Decisor:
+    """The decisor ``name`` (of :data:`DECISORS`) for ``model``.
+
+    ``mdp`` is the COMDP solution the COMDP strategies act by (``solve(model, "comdp")``);
+    ``threshold`` is the normalized entropy K in [0, 1] of the D-/A- strategies; ``alpha`` the
+    :class:`~vigia.core.alpha.AlphaVectors` that POLICY acts by.
+    """
+    if name == "OMNI":
+        raise ConfigError("OMNI reads the true state, which only a simulator knows: it is the "
+                          "simulator's oracle (vigia.sim.Omniscient), not a decisor")
+    return DECISORS[name](model, mdp=mdp, threshold=threshold, alpha=alpha)
+
+
 def solved_decisor(name: str, model: POMDP, *, threshold: float | None = None,
                    alpha: AlphaVectors | None = None) -> Decisor:
-    """:func:`make_decisor` after solving the COMDP by value iteration where ``name`` needs it:
-    the short path for the command line and a supervisor built from a config."""
-    needs_mdp = name in STRATEGIES and name != "POLICY"
-    return make_decisor(name, model, mdp=value_iteration(model) if needs_mdp else None,
-                        threshold=threshold, alpha=alpha)
+    """:func:`make_decisor` after solving the COMDP by value iteration (for every strategy but
+    POLICY, which acts by ``alpha``): the short path for the command line and a supervisor built
+    from a config."""
+    if name != "OMNI":
+        DECISORS[name]  # an unknown name fails before the solve
+    mdp = None if name in ("POLICY", "OMNI") else value_iteration(model)
+    return make_decisor(name, model, mdp=mdp, threshold=threshold, alpha=alpha)
 
 
 __all__ = [
+    "DECISORS",
     "STRATEGIES",
     "TIE_TOLERANCE",
     "AlphaVectorPolicy",

@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from vigia.core.config import DEFAULT_CONFIG, SECTIONS, read_config
+from vigia.core.registry import Registry
 from vigia.errors import ConfigError, did_you_mean
 from vigia.monitors.base import Monitor
 from vigia.monitors.epm import MotionProgressMonitor
@@ -20,11 +21,12 @@ from vigia.monitors.loop import LoopMonitor
 from vigia.monitors.spin import SpinMonitor
 from vigia.monitors.watchdog import Watchdog
 
-#: Every kind of monitor, by the name a config gives it.
-MONITOR_KINDS: dict[str, type[Monitor]] = {
+#: Every kind of monitor, by the name a config gives it: vigia's five, then plugins' (entry
+#: points of group ``vigia.monitors``, each a :class:`Monitor` subclass).
+MONITOR_KINDS: Registry[type[Monitor]] = Registry("monitor kind", "vigia.monitors", {
     cls.kind: cls
     for cls in (ProgressMonitor, MotionProgressMonitor, LoopMonitor, SpinMonitor, Watchdog)
-}
+})
 def build_monitors(table: dict[str, object], source: str = "<config>") -> list[Monitor]:
     """The monitors of a parsed config's ``[monitors.*]`` tables, in file order."""
     section = table.get("monitors", {})

@@ -11,25 +11,24 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from vigia.errors import UnknownNameError
+from vigia.core.registry import Registry
 from vigia.model import POMDP
 from vigia.solvers.mdp import MDPConvergenceWarning, MDPSolution, value_iteration
 from vigia.solvers.pointbased import PointBasedResult
 from vigia.solvers.pointbased import solve as point_based
 
-#: Every solver :func:`solve` knows, by name.
-SOLVERS: dict[str, Callable[..., Any]] = {
+#: Every solver :func:`solve` knows, by name: vigia's, then plugins' (entry points of group
+#: ``vigia.solvers``, each ``f(model, **options)`` returning what it solved).
+SOLVERS: Registry[Callable[..., Any]] = Registry("solver", "vigia.solvers", {
     "comdp": value_iteration,
     "hsvi": lambda model, **options: point_based(model, solver="hsvi", **options),
     "perseus": lambda model, **options: point_based(model, solver="perseus", **options),
-}
+})
 
 
 def solve(model: POMDP, solver: str = "comdp", **options: Any) -> MDPSolution | PointBasedResult:
     """Solve ``model`` with the solver named ``solver``; ``options`` are that solver's keywords
     (:func:`~vigia.solvers.mdp.value_iteration`, :func:`~vigia.solvers.pointbased.solve`)."""
-    if solver not in SOLVERS:
-        raise UnknownNameError("solver", solver, SOLVERS)
     return SOLVERS[solver](model, **options)
 
 

@@ -47,3 +47,6 @@ def step(updater: BeliefUpdater, decisor: Decisor, belief: np.ndarray, action: i
         belief, impossible = updater.update_or_predict(belief, action, observation)
         decisor.observe(action, observation)
     return StepResult(belief, decisor.decide(belief), observation, impossible)
+
+
+__all__ = ["StepResult", "step"]
