@@ -31,7 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("supervisor",),
     ("sim", "explain"),
     ("ros", "bench"),
-    ("learn",),
+    ("learn", "sweep"),
     ("plots",),
     ("testing",),
     ("cli",),

@@ -22,8 +22,8 @@ SURFACE = {
     "vigia.solvers": ["SOLVERS", "MDPConvergenceWarning", "MDPSolution", "PointBasedResult",
                       "solve", "value_iteration"],
     "vigia.decision": [
-        "DECISORS", "STRATEGIES", "TIE_TOLERANCE", "AlphaVectorPolicy", "BeliefWeightedScore", "Decision",
-        "Decisor", "DualMode", "MostLikelyState", "ObservingDecisor", "action_voting",
+        "DECISORS", "STRATEGIES", "TIE_TOLERANCE", "AlphaVectorPolicy", "BeliefWeightedScore",
+        "Decision", "Decisor", "DualMode", "MostLikelyState", "ObservingDecisor", "action_voting",
         "first_best", "make_decisor", "policy_votes", "qmdp", "solved_decisor",
     ],
     "vigia.bench": [

@@ -89,7 +89,7 @@ def test_a_broken_or_clashing_plugin_is_a_config_error_naming_it(plugin):
         [vigia.solvers]
         broken = vigia_plugin_demo:no_such_thing
         """, MONITOR)
-    with pytest.raises(ConfigError, match="'EPS' of group 'vigia.monitors'.*is taken"):
+    with pytest.raises(ConfigError, match=r"'EPS' of group 'vigia\.monitors'.*is taken"):
         list(MONITOR_KINDS)
     with pytest.raises(ConfigError, match=r"'broken' .*vigia_plugin_demo.* does not load"):
         solve(robot_model(), "comdp")

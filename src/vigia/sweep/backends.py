@@ -13,7 +13,7 @@ import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from vigia.errors import ConfigError, VigiaError
+from vigia.errors import ConfigError, UnknownNameError, VigiaError
 from vigia.extras import require
 from vigia.sweep.tasks import Task, TaskResult, run_task
 
@@ -33,8 +33,6 @@ def run_tasks(tasks: Sequence[Task], *, backend: str = "local", address: str | N
               task_timeout: float = TASK_TIMEOUT) -> list[TaskResult]:
     """The results of ``tasks``, in their order, computed on ``backend``."""
     if backend not in BACKENDS:
-        from vigia.errors import UnknownNameError
-
         raise UnknownNameError("backend", backend, BACKENDS)
     if workers < 1:
         raise ConfigError(f"workers must be at least 1, got {workers}")

@@ -37,6 +37,7 @@ import numpy as np
 
 from vigia.errors import ConfigError, UnknownNameError, did_you_mean
 from vigia.formats.numbers import ModelNumber, model_numbers
+from vigia.model.robot import robot_text
 
 TARGETS = ("evaluate", "bench", "scripts")
 MODES = ("grid", "random", "one-at-a-time")
@@ -178,8 +179,6 @@ def parse_spec(table: dict[str, Any], source: str = "<sweep>") -> SweepSpec:
 
 def _model_text(model: str) -> str:
     if model == "robot":
-        from vigia.model.robot import robot_text
-
         return robot_text()
     try:
         return Path(model).read_text(encoding="utf-8")

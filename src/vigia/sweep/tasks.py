@@ -11,8 +11,12 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from vigia.decision import solved_decisor
 from vigia.errors import UnknownNameError, VigiaError
+from vigia.explain import load_script, replay
+from vigia.formats.factored import parse_factored
 from vigia.formats.numbers import with_numbers
+from vigia.sim.evaluation import evaluate
 from vigia.sweep.spec import MONITOR_PREFIX, Setting, SweepSpec
 
 #: The shipped scripts the ``scripts`` target replays, with the paper's order of recoveries.
@@ -57,15 +61,11 @@ def run_task(task: Task) -> TaskResult:
 
 
 def _model(spec: SweepSpec, values: dict[str, float]):
-    from vigia.formats.factored import parse_factored
-
     text = with_numbers(spec.model_text, values, spec.model) if values else spec.model_text
     return parse_factored(text, f"{spec.model} (swept)").compile()
 
 
 def _evaluate(spec: SweepSpec, model: object, seed: int) -> dict[str, float]:
-    from vigia.sim.evaluation import evaluate
-
     found = evaluate(model, episodes=spec.episodes, seed=seed, strategies=list(spec.decisors),
                      starts=list(spec.starts), progress=False)
     return {f"{r.strategy}/{r.start}": r.mean for r in found.results}
@@ -73,9 +73,8 @@ def _evaluate(spec: SweepSpec, model: object, seed: int) -> dict[str, float]:
 
 def _bench(spec: SweepSpec, model: object, monitors: dict[str, float], seed: int
            ) -> dict[str, float]:
-    from vigia.bench.runner import run_scenario
+    from vigia.bench.runner import run_scenario  # the bench extra, only for this target
     from vigia.bench.scenario import load_scenario
-    from vigia.decision import solved_decisor
 
     metrics: dict[str, float] = {}
     for name in spec.scenarios:
@@ -106,9 +105,6 @@ def _with_monitors(scenario, values: dict[str, float]):
 def _scripts(model: object) -> dict[str, float]:
     """For each shipped script: 1 where the run is the script's exactly (``kept``) or keeps
     the paper's order of recoveries (``order``), else 0 (a run the script cannot answer too)."""
-    from vigia.decision import solved_decisor
-    from vigia.explain import load_script, replay
-
     mls = solved_decisor("MLS", model)
     metrics: dict[str, float] = {}
     for name, recoveries in SCRIPT_RECOVERIES.items():
