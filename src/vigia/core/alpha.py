@@ -62,3 +62,6 @@ class AlphaVectors:
         if self.actions.max() >= model.num_actions:
             raise ModelError(f"an alpha vector names action {int(self.actions.max())} but "
                              f"{model.source} has only {model.num_actions} actions")
+
+
+__all__ = ["AlphaVectors"]

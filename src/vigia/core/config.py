@@ -69,3 +69,6 @@ def read_config(path: str | Path | None = None) -> tuple[dict[str, object], str]
             raise ConfigError(f"{source}: unknown section [{key}]{did_you_mean(key, SECTIONS)}; "
                               f"known: {', '.join(SECTIONS)}")
     return table, source
+
+
+__all__ = ["DEFAULT_CONFIG", "SECTIONS", "check_keys", "in_range", "parse_toml", "read_config"]

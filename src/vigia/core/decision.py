@@ -27,3 +27,6 @@ class Decision:
     reason: str
     #: The numbers used, e.g. ``{"votes": {...}}`` or ``{"q": {...}, "entropy": 0.4}``.
     numbers: dict[str, object] = field(default_factory=dict)
+
+
+__all__ = ["TIE_TOLERANCE", "Decision", "first_best"]

@@ -18,3 +18,6 @@ class Symptom:
     def as_json(self) -> dict[str, object]:
         return {"monitor": self.monitor, "component": self.component, "t": round(self.t, 4),
                 "why": self.why, "numbers": {k: round(v, 4) for k, v in self.numbers.items()}}
+
+
+__all__ = ["Symptom"]

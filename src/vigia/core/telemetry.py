@@ -77,3 +77,6 @@ class ActionOutcome:
 
     components: frozenset[str] = field(default_factory=frozenset)
     note: str = ""
+
+
+__all__ = ["NUMERIC_FIELDS", "ActionOutcome", "Telemetry", "path_length"]

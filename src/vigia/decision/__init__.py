@@ -12,15 +12,15 @@ from functools import partial
 
 from vigia.core.alpha import AlphaVectors
 from vigia.core.registry import Registry
-from vigia.decision.alpha import AlphaVectorPolicy
-from vigia.decision.base import TIE_TOLERANCE, Decision, Decisor, ObservingDecisor, first_best
-from vigia.decision.comdp import (
+from vigia.decision._comdp import (
     BeliefWeightedScore,
     MostLikelyState,
     action_voting,
     policy_votes,
     qmdp,
 )
+from vigia.decision.alpha import AlphaVectorPolicy
+from vigia.decision.base import TIE_TOLERANCE, Decision, Decisor, ObservingDecisor, first_best
 from vigia.decision.dual import DualMode
 from vigia.errors import ConfigError
 from vigia.model import POMDP

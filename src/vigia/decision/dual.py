@@ -18,8 +18,8 @@ from typing import Literal
 import numpy as np
 
 from vigia.belief import BeliefUpdater, as_beliefs
+from vigia.decision._comdp import policy_votes
 from vigia.decision.base import Decision, Decisor, first_best
-from vigia.decision.comdp import policy_votes
 from vigia.errors import ConfigError
 from vigia.model import POMDP
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from vigia.errors import VigiaError
+from vigia.formats._files import write_text as write_text  # its old path, kept
 from vigia.formats.cassandra import read_pomdp
 from vigia.formats.embedded import robot_factored
 from vigia.formats.factored import is_factored, parse_factored
-from vigia.formats.files import write_text as write_text  # its old path, kept
 from vigia.model import POMDP
 from vigia.model.factored import FactoredModel
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from vigia.core.alpha import AlphaVectors
 from vigia.errors import ParseError, VigiaError
-from vigia.formats.files import write_text
+from vigia.formats._files import write_text
 from vigia.formats.lexer import Token, tokenize
 
 _INDEX = re.compile(r"\+?\d+")

@@ -30,7 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from vigia.errors import MemoryBudgetError, ModelError, ParseError, VigiaError, did_you_mean
-from vigia.formats.files import write_text
+from vigia.formats._files import write_text
 from vigia.formats.lexer import Cursor, Token, normalize_newlines, tokenize, tokenize_line
 from vigia.model.pomdp import (
     DENSE_LIMIT,

@@ -6,13 +6,13 @@ EPS (:class:`ProgressMonitor`), EPM (:class:`MotionProgressMonitor`), LD
 :func:`load_monitors` builds them by name from a TOML config; docs/monitors.md explains them.
 """
 
+from vigia.monitors._epm import MotionProgressMonitor
+from vigia.monitors._loop import LoopMonitor
+from vigia.monitors._spin import SpinMonitor
+from vigia.monitors._watchdog import Watchdog
 from vigia.monitors.base import Monitor, Symptom
 from vigia.monitors.config import MONITOR_KINDS, build_monitors, load_monitors, read_config
-from vigia.monitors.epm import MotionProgressMonitor
 from vigia.monitors.eps import ProgressMonitor
-from vigia.monitors.loop import LoopMonitor
-from vigia.monitors.spin import SpinMonitor
-from vigia.monitors.watchdog import Watchdog
 
 __all__ = [
     "MONITOR_KINDS",

@@ -14,12 +14,12 @@ from pathlib import Path
 from vigia.core.config import DEFAULT_CONFIG, SECTIONS, read_config
 from vigia.core.registry import Registry
 from vigia.errors import ConfigError, did_you_mean
+from vigia.monitors._epm import MotionProgressMonitor
+from vigia.monitors._loop import LoopMonitor
+from vigia.monitors._spin import SpinMonitor
+from vigia.monitors._watchdog import Watchdog
 from vigia.monitors.base import Monitor
-from vigia.monitors.epm import MotionProgressMonitor
 from vigia.monitors.eps import ProgressMonitor
-from vigia.monitors.loop import LoopMonitor
-from vigia.monitors.spin import SpinMonitor
-from vigia.monitors.watchdog import Watchdog
 
 #: Every kind of monitor, by the name a config gives it: vigia's five, then plugins' (entry
 #: points of group ``vigia.monitors``, each a :class:`Monitor` subclass).
