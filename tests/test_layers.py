@@ -4,7 +4,8 @@
 module may import its own package and the packages of lower layers, never one of its own layer
 or above: a new back-arrow fails here, at the line that makes it. Imports under
 ``TYPE_CHECKING`` count too (a type is a dependency). An import of vigia inside a function is
-allowed only in the command line (which loads each command's layers when it runs), for the
+allowed only in the command line and the fuzz harness (``LOADS_LATE``: they load each command's
+or target's layers when it runs), for the
 packages that need an extra (``NEEDS_EXTRA``: a module that uses one only sometimes imports
 without it) and in the session-only shims of ``SHIMS``.
 """
@@ -33,13 +34,15 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("ros", "bench"),
     ("learn", "sweep"),
     ("plots",),
-    ("testing",),
+    ("testing", "fuzz"),
     ("cli",),
 )
 #: Old import paths kept for this session by a module ``__getattr__`` that imports upward.
 #: Remove them (and this list) once every branch imports the new paths.
 SHIMS = {("vigia.model.robot", "vigia.formats.embedded"),
          ("vigia.model.generated", "vigia.formats.embedded")}
+#: The top-level tools that load each target's layers when it runs (a command, a fuzz target).
+LOADS_LATE = frozenset({"cli", "fuzz"})
 #: The packages that import an optional extra (vigia.extras): lower code may load them late.
 NEEDS_EXTRA = frozenset({"bench", "ros", "plots"})
 LEVEL = {package: level for level, packages in enumerate(LAYERS) for package in packages}
@@ -95,7 +98,7 @@ def back_arrows(edges: dict[str, list[tuple[str, int, bool]]]) -> list[str]:
             where = f"{module}:{line}: imports {target}"
             if (module, target) in SHIMS:
                 continue
-            if inside and here != "cli" and there not in NEEDS_EXTRA:
+            if inside and here not in LOADS_LATE and there not in NEEDS_EXTRA:
                 problems.append(f"{where} inside a function (import it at the top; a cycle "
                                 "that forces this is a layering problem)")
             if here == "" or here == there:

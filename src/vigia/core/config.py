@@ -1,7 +1,8 @@
 """Reading configuration: TOML text, known keys with did-you-mean, numbers in range.
 
 Every TOML file vigia reads (the monitors and supervisor config, explain scripts, bench
-scenarios) goes through :func:`parse_toml`, so a syntax error always names the file; tables are
+scenarios) goes through :func:`parse_toml` (of :mod:`vigia.core.io`, the reading boundary,
+re-exported here), so a syntax error always names the file and its line; tables are
 checked with :func:`check_keys`, numbers with :func:`in_range`. :func:`read_config` reads the
 one config file of a run, whose sections ``[monitors.*]`` and ``[supervisor]`` the monitors and
 the supervisor read.
@@ -10,26 +11,19 @@ the supervisor read.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
+from vigia.core.io import parse_toml, read_text
 from vigia.errors import ConfigError, did_you_mean
+
+__all__ = ["DEFAULT_CONFIG", "SECTIONS", "check_keys", "in_range", "parse_toml", "read_config"]
 
 #: The sections of a run's config file.
 SECTIONS = ("monitors", "supervisor")
 #: vigia's own config file, in its package data.
 DEFAULT_CONFIG = "monitors.toml"
-
-
-def parse_toml(text: str, source: str) -> dict[str, Any]:
-    """The table of TOML ``text``; a syntax error is a :class:`ConfigError` naming ``source``."""
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{source}: not valid TOML: {error}") from None
 
 
 def check_keys(table: Mapping[str, object], known: Iterable[str], where: str,
@@ -56,13 +50,10 @@ def read_config(path: str | Path | None = None) -> tuple[dict[str, object], str]
     """The parsed config file ``path`` (vigia's default config when ``None``) and its name."""
     if path is None:
         source = f"<vigia>/data/{DEFAULT_CONFIG}"
-        text = (resources.files("vigia") / "data" / DEFAULT_CONFIG).read_text("utf-8")
+        text = read_text(resources.files("vigia") / "data" / DEFAULT_CONFIG, what="config")
     else:
         source = str(path)
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except OSError as error:
-            raise ConfigError(f"{source}: cannot read the config: {error.strerror}") from None
+        text = read_text(path, what="config")
     table = parse_toml(text, source)
     for key in table:
         if key not in SECTIONS:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from vigia.errors import VigiaError
+from vigia.core.io import read_text
 from vigia.formats._files import write_text as write_text  # its old path, kept
 from vigia.formats.cassandra import read_pomdp
 from vigia.formats.embedded import robot_factored
@@ -28,11 +28,8 @@ def load_factored(spec: str | Path | None = None) -> FactoredModel | None:
     if spec is None or str(spec) in EMBEDDED:
         return robot_factored()
     path = Path(spec)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError as error:
-        raise VigiaError(f"cannot read the model {path}: {error.strerror or error}; give a "
-                         f"model file or an embedded model ({', '.join(EMBEDDED)})") from None
+    text = read_text(path, what="model", hint="give a model file or an embedded model "
+                     f"({', '.join(EMBEDDED)})", decode_hint="is this a model file?")
     return parse_factored(text, source=str(path)) if is_factored(text) else None
 
 
