@@ -103,8 +103,10 @@ def test_what_the_docs_tell_users_to_import_is_public():
                         not inspect.ismodule(getattr(found, name)):
                     problems.append(f"{doc.name}: {name} is not in {module}.__all__")
         for dotted in set(re.findall(r"`(vigia(?:\.\w+)+)", text)) - GROUPS:
-            if any(part.startswith("_") for part in dotted.split(".")):
-                problems.append(f"{doc.name}: names the private {dotted}")
+            # a private module on the way is an import the docs should not teach; a private
+            # name at the end may be cited for its value (robustness.md cites limits)
+            if any(part.startswith("_") for part in dotted.split(".")[:-1]):
+                problems.append(f"{doc.name}: names the private module in {dotted}")
                 continue
             try:
                 resolve(dotted)
