@@ -157,11 +157,18 @@ def _cells(runs: list[Outcome], nominal: bool) -> list[str]:
     expected = f"{sum(r.as_expected for r in runs)}/{n}"
     if failed:
         expected += " (" + ", ".join(f"{c} {m}" for c, m in failed.most_common(2)) + ")"
-    sequence, count = Counter(" ".join(r.recoveries) or "-" for r in runs).most_common(1)[0]
+    sequence, count = Counter(_shown(r.recoveries) for r in runs).most_common(1)[0]
     alarms = f"{sum(bool(r.recoveries) for r in runs)}/{n}" if nominal else ""
     return [f"{k}/{n}", f"{low:.2f}-{high:.2f}",
             f"{statistics.median(times):.0f}" if times else "-", expected,
             f"{sequence} ({count})", alarms]
+
+
+def _shown(recoveries: tuple[str, ...], most: int = 8) -> str:
+    """A recovery sequence for the table: ``-`` for none; a long one cut, the rest counted."""
+    if len(recoveries) <= most:
+        return " ".join(recoveries) or "-"
+    return " ".join(recoveries[:most - 2]) + f" ... {recoveries[-1]} ({len(recoveries)} in all)"
 
 
 def pair(a: list[Outcome], b: list[Outcome]) -> tuple[int, int, int, int]:
