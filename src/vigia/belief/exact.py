@@ -226,13 +226,15 @@ class BeliefUpdater:
         everyone = n == len(beliefs)
         if passes is None or (passes and passes[-1].kind == LAST):
             # A product of the whole group: the transition (BLAS, or CSR), or the last pass's
-            # factor on the beliefs seen as (B * outer, k) (BLAS).
+            # factor on the beliefs seen as (B, outer, k): numpy's stacked product (one BLAS
+            # call on (B * outer, k) ran 4 times slower on the loaded 2-core machine, its
+            # threads waiting on each other).
             chosen = beliefs if everyone else beliefs[rows]
             source, source_rows = self._work(n * S).reshape(n, S), np.arange(n)
             if passes:
                 factor = passes[-1].factor
                 k = len(factor)
-                np.matmul(chosen.reshape(-1, k), factor, out=source.reshape(-1, k))
+                np.matmul(chosen.reshape(n, -1, k), factor, out=source.reshape(n, -1, k))
                 skip_last = True
             elif self._sparse:
                 source[...] = (self._transition[a] @ chosen.T).T
