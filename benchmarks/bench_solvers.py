@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import math
 import os
 import re
@@ -97,34 +98,52 @@ def compare_table(args: argparse.Namespace) -> list[str]:
     names = args.models.split(",") if args.models else large_models(args.corpus)
     reference = sarsop_60s(args.corpus)
     checkpoints = (args.time_limit / 2, args.time_limit)
+    # Every run's figures go to --cache as they come, so that a table can be finished later.
+    done = json.loads(args.cache.read_text()) if args.cache and args.cache.exists() else {}
+    for name in tqdm(names, desc="HSVI2", file=sys.stderr):
+        path = model_path(name, args.corpus)
+        key = f"hsvi {path.stem} {args.time_limit:g}"
+        if key not in done:
+            model = read_pomdp(path)
+            found = solve(model, time_limit=args.time_limit)
+            done[key] = {"lower": [lower_at(found, t) for t in checkpoints],
+                         "upper": found.upper, "states": model.num_states,
+                         "observations": model.num_observations}
+            if args.cache:
+                args.cache.write_text(json.dumps(done, indent=1))
+    for name in tqdm(names if args.sarsop else (), desc="SARSOP", file=sys.stderr):
+        path = model_path(name, args.corpus)
+        for t in checkpoints:
+            key = f"sarsop {path.stem} {t:g}"
+            if key not in done:
+                done[key] = run_sarsop(args.sarsop, path, t)[0]
+                if args.cache:
+                    args.cache.write_text(json.dumps(done, indent=1))
     header = ("model", "states", "obs", *(f"HSVI2 {t:g} s" for t in checkpoints),
               *(f"SARSOP {t:g} s" for t in checkpoints), "ahead at", "HSVI2 upper")
     rows = []
-    for name in tqdm(names, desc="models", file=sys.stderr):
-        path = model_path(name, args.corpus)
-        model = read_pomdp(path)
-        found = solve(model, time_limit=args.time_limit)
-        ours = [lower_at(found, t) for t in checkpoints]
-        if args.sarsop is not None:
-            theirs = [run_sarsop(args.sarsop, path, t)[0] for t in checkpoints]
-        else:
-            theirs = [math.nan, reference.get(path.stem, math.nan)]
-        ahead = [f"{t:g} s" for t, a, b in zip(checkpoints, ours, theirs, strict=True)
+    for name in names:
+        stem = model_path(name, args.corpus).stem
+        ours = done[f"hsvi {stem} {args.time_limit:g}"]
+        theirs = [done.get(f"sarsop {stem} {t:g}", math.nan) for t in checkpoints]
+        if math.isnan(theirs[1]) and args.time_limit == 60:
+            theirs[1] = reference.get(stem, math.nan)
+        ahead = [f"{t:g} s" for t, a, b in zip(checkpoints, ours["lower"], theirs, strict=True)
                  if a >= b - 5e-5]
-        rows.append((path.stem, str(model.num_states), str(model.num_observations),
-                     *(f"{v:.4f}" for v in ours),
+        rows.append((stem, str(ours["states"]), str(ours["observations"]),
+                     *(f"{v:.4f}" for v in ours["lower"]),
                      *("-" if math.isnan(v) else f"{v:.4f}" for v in theirs),
-                     ", ".join(ahead) or "no", f"{found.upper:.4f}"))
-    source = (f"SARSOP ({args.sarsop.name}) run here, the same session" if args.sarsop
-              else "SARSOP from sarsop-60s.tsv")
-    lines = [f"CPU-second limits; HSVI2's bounds at {checkpoints[0]:g} s read from its "
+                     ", ".join(ahead) or "no", f"{ours['upper']:.4f}"))
+    source = ("SARSOP (pomdpsol --timeout T) run here, the same session" if args.sarsop
+              else "SARSOP's 60 s from sarsop-60s.tsv (this machine)")
+    lines = [f"CPU-second limits; HSVI2's lower bound at {checkpoints[0]:g} s read from its "
              f"{checkpoints[1]:g} s run; {source}; load average "
              f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end", "",
              "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     lines.append("")
-    lines.append("Ahead means HSVI2's lower bound is at least SARSOP's at that time "
-                 "(to the 4 printed digits).")
+    lines.append("Ahead: HSVI2's lower bound at least SARSOP's at that CPU time (to the printed "
+                 "digits).")
     return lines
 
 
@@ -253,6 +272,8 @@ def main() -> int:
                              f"corpus file of {LARGE} states or more)")
     parser.add_argument("--sarsop", type=Path, help="a built pomdpsol to run beside")
     parser.add_argument("--doc", type=Path, help="write the table into this markdown file")
+    parser.add_argument("--cache", type=Path,
+                        help="a JSON file that keeps each run's figures (reused when there)")
     parser.add_argument("--simulate", action="store_true",
                         help="the older table: bounds and simulated reward vs index.tsv")
     parser.add_argument("--episodes", type=int, default=2000)
