@@ -65,9 +65,16 @@ def model_path(name: str, corpus: Path) -> Path:
 
 
 def sarsop_60s(corpus: Path) -> dict[str, float]:
+    """SARSOP's lower bounds after 60 s on this machine (sarsop-60s.tsv), and where it had
+    converged sooner, its converged bound (index.tsv): a bound that holds at any later time."""
+    with open(corpus / "index.tsv", newline="") as f:
+        found = {row["file"].removesuffix(".pomdp"): float(row["sarsop_lower"])
+                 for row in csv.DictReader(f, delimiter="\t")
+                 if row["sarsop_limit"].startswith("converged")}
     with open(corpus / "sarsop-60s.tsv", newline="") as f:
-        return {row["file"].removesuffix(".pomdp"): float(row["sarsop_lower"])
-                for row in csv.DictReader(f, delimiter="\t")}
+        found |= {row["file"].removesuffix(".pomdp"): float(row["sarsop_lower"])
+                  for row in csv.DictReader(f, delimiter="\t")}
+    return found
 
 
 def run_sarsop(pomdpsol: Path, path: Path, limit: float) -> tuple[float, float]:
@@ -134,8 +141,12 @@ def compare_table(args: argparse.Namespace) -> list[str]:
                      *(f"{v:.4f}" for v in ours["lower"]),
                      *("-" if math.isnan(v) else f"{v:.4f}" for v in theirs),
                      ", ".join(ahead) or "no", f"{ours['upper']:.4f}"))
-    source = ("SARSOP (pomdpsol --timeout T) run here, the same session" if args.sarsop
-              else "SARSOP's 60 s from sarsop-60s.tsv (this machine)")
+    ran = {t for t in checkpoints for name in names
+           if f"sarsop {model_path(name, args.corpus).stem} {t:g}" in done}
+    source = "; ".join(
+        f"SARSOP's {t:g} s: " + ("pomdpsol --timeout run here, this session" if t in ran
+                                 else "sarsop-60s.tsv (this machine; converged ones: index.tsv)")
+        for t in checkpoints)
     lines = [f"CPU-second limits; HSVI2's lower bound at {checkpoints[0]:g} s read from its "
              f"{checkpoints[1]:g} s run; {source}; load average "
              f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end", "",
