@@ -22,6 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from vigia.belief.kernel import (
+    BELIEF_TOLERANCE,
     LAST,
     PARALLEL_GROUP,
     group_by_action,
@@ -41,8 +42,6 @@ __all__ = ["BeliefUpdater", "ImpossibleObservationWarning", "OnImpossible", "as_
 _FLOAT = np.dtype(np.float64)
 
 OnImpossible = Literal["raise", "predict"]
-#: How far from 1 a belief passed in may sum (updates renormalize, so theirs are within 1e-12).
-BELIEF_TOLERANCE = 1e-6
 
 
 class ImpossibleObservationWarning(UserWarning):

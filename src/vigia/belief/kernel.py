@@ -33,6 +33,9 @@ LANES = 4
 #: An axis pass vectorizes over at least this many contiguous numbers (measured: inner 4
 #: runs about as slowly as scalar code, inner 16 at vector speed).
 VECTOR_INNER = 16
+#: How far from 1 a belief passed in may sum (updates renormalize, so theirs are within 1e-12);
+#: :func:`vigia.belief.exact.as_beliefs` refuses others with a typed error.
+BELIEF_TOLERANCE = 1e-6
 #: ``ints`` header: A, Z, S, then A + 1 pass offsets (per action), then the passes' fields.
 HEADER = 3
 PASS_FIELDS = 7  # outer, k, inner, kind, first value, end of values, first (l, j) in ints
@@ -241,9 +244,16 @@ def _observe(out, at, floats, column, S):  # pragma: no cover (compiled)
 @numba.njit(cache=True, nogil=True)
 def update_one(belief, a, z, ints, floats, out):  # pragma: no cover (compiled)
     """Eq. 6 for one belief into ``out``: the observation's probability (0 or not finite where
-    the update failed), or -1 where ``a`` has no passes, -2 for an index out of range."""
+    the update failed), or -1 where ``a`` has no passes, -2 for an index out of range or a
+    belief that is no distribution."""
     A, Z, S = ints[0], ints[1], ints[2]
     if a < 0 or a >= A or z < 0 or z >= Z or belief.shape[0] != S or out.shape[0] != S:
+        return -2.0
+    total, least = 0.0, 0.0
+    for s in range(S):
+        total += belief[s]
+        least = min(least, belief[s])
+    if not abs(total - 1.0) <= BELIEF_TOLERANCE or least < 0.0:  # NaN too: the caller explains
         return -2.0
     ua, uz = np.uint64(a), np.uint64(z)
     first, end = ints[_H + ua], ints[_H + ua + _1]
