@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from vigia.cli import main
-from vigia.errors import ConfigError, UnknownNameError
+from vigia.errors import ConfigError, ParseError, UnknownNameError
 from vigia.sweep import parse_spec, read_spec, sweep
 
 SCRIPTS = {"target": "scripts", "mode": "one-at-a-time",
@@ -76,10 +76,10 @@ def test_bad_sweep_files_are_config_errors(table: dict, message: str) -> None:
 def test_a_bad_file_names_itself(tmp_path: Path) -> None:
     path = tmp_path / "bad.toml"
     path.write_text("target = \n")
-    with pytest.raises(ConfigError, match=r"bad\.toml: not valid TOML"):
+    with pytest.raises(ConfigError, match=r"bad\.toml:1:10: not valid TOML"):
         read_spec(path)
     path.write_bytes(b"\xff")
-    with pytest.raises(ConfigError, match=r"bad\.toml: cannot read"):
+    with pytest.raises(ParseError, match=r"bad\.toml:1:1: found the byte 0xff"):
         read_spec(path)
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TextIO
 
+from vigia.core.io import parse_json, read_text
 from vigia.core.telemetry import Telemetry
 from vigia.errors import ParseError
 
@@ -124,18 +125,57 @@ class JsonlTrace:
             self._stream.close()
 
 
+#: Per kind of record, the keys it must have (``True``) or may have, with their JSON types (a
+#: float key takes an int too). Keys not listed (``truth``, what later versions add) are kept
+#: unchecked; every number is finite (:func:`vigia.core.io.parse_json`).
+SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], bool]]] = {
+    "run": {"t_start": ((float, int), False), "marginals": ((dict,), False),
+            "monitors": ((list,), False), "config": ((dict,), False),
+            "first_action": ((str,), False)},
+    "step": {"action": ((str,), True), "observation": ((str,), True),
+             "index": ((int,), False), "t_start": ((float, int), False),
+             "t_end": ((float, int), False), "ended_by": ((str,), False),
+             "outcome": ((list,), False), "top_states": ((list,), False),
+             "marginals": ((dict,), False), "next_action": ((str,), False),
+             "reason": ((str,), False)},
+    "end": {"reason": ((str,), False), "t_end": ((float, int), False)},
+}
+
+
 def read_trace(path: str | Path) -> list[dict[str, object]]:
-    """The records of a JSON-lines trace, in order. A last line cut by a crash is left out; any
-    other line that is not JSON is a :class:`~vigia.errors.ParseError` (the file was damaged)."""
-    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    """The records of a JSON-lines trace, in order, each checked against :data:`SCHEMA`. A last
+    line cut by a crash is left out; any other line that is not a record is a
+    :class:`~vigia.errors.ParseError` (the file was damaged)."""
+    source = str(path)
+    text = read_text(path, what="trace", hint="vigia run --trace FILE writes one")
+    lines = text.splitlines()
     records = []
     for number, line in enumerate(lines, 1):
         try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError as error:
-            if number == len(lines):
+            record = parse_json(line, f"{source}:{number}")
+        except ParseError as error:
+            if number == len(lines) and not text.endswith("\n"):
                 break
-            raise ParseError(str(path), number, error.colno, repr(line[error.pos:][:20]),
-                             "one JSON object a line", "the trace was damaged after it was "
-                             "written; only its last line can be cut by a crash") from None
+            raise ParseError(source, number, error.col, error.found, "one JSON object a line",
+                             "the trace was damaged after it was written; only its last line "
+                             "can be cut by a crash") from None
+        records.append(_checked_record(record, source, number))
     return records
+
+
+def _checked_record(record: object, source: str, line: int) -> dict[str, object]:
+    if not isinstance(record, dict) or record.get("kind") not in SCHEMA:
+        kind = record.get("kind") if isinstance(record, dict) else type(record).__name__
+        raise ParseError(source, line, 1, f"a record of kind {kind!r}",
+                         f"an object with \"kind\" one of {', '.join(SCHEMA)}")
+    for key, (types, required) in SCHEMA[str(record["kind"])].items():
+        if key not in record and not required:
+            continue
+        value = record.get(key)
+        if not isinstance(value, types) or isinstance(value, bool):
+            found = f"{key}: {value!r}" if key in record else f"no {key!r}"
+            kind = str(record["kind"])
+            raise ParseError(source, line, 1, found, f"{'an' if kind[0] in 'aeiou' else 'a'} "
+                             f"{kind} record with {key!r} a "
+                             f"{' or '.join(t.__name__ for t in types)}")
+    return record
