@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from vigia.core.alpha import AlphaVectors
 from vigia.core.io import Budget, Cost, XmlParser, parse_xml, read_bytes, read_text
-from vigia.decision.alpha import AlphaVectors
 from vigia.errors import ParseError
-from vigia.formats import write_text
+from vigia.formats._files import write_text
 from vigia.formats.lexer import LARGEST, Token, tokenize
 
 _INDEX = re.compile(r"\+?\d+")

@@ -31,7 +31,7 @@ import scipy.sparse as sp
 
 from vigia.core.io import Budget, Cost, read_text
 from vigia.errors import ModelError, ParseError, did_you_mean
-from vigia.formats import write_text
+from vigia.formats._files import write_text
 from vigia.formats.lexer import (
     LARGEST,
     LARGEST_HINT,

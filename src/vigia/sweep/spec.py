@@ -39,6 +39,7 @@ import numpy as np
 from vigia.core.io import parse_toml, read_text
 from vigia.errors import ConfigError, UnknownNameError, did_you_mean
 from vigia.formats.numbers import ModelNumber, model_numbers
+from vigia.model.robot import robot_text
 
 TARGETS = ("evaluate", "bench", "scripts")
 MODES = ("grid", "random", "one-at-a-time")
@@ -172,8 +173,6 @@ def parse_spec(table: dict[str, Any], source: str = "<sweep>") -> SweepSpec:
 
 def _model_text(model: str) -> str:
     if model == "robot":
-        from vigia.model.robot import robot_text
-
         return robot_text()
     return read_text(model, what="model")
 
