@@ -1,7 +1,8 @@
 """Every backend gives the same table for the same sweep and seeds: joblib, Ray, Dask.
 
 The Ray and Dask tests start real clusters bound to localhost (Ray's head node by its command
-line, Dask's LocalCluster) and join them by address, as a user joins one; each stops its cluster.
+line, Dask's LocalCluster) and join them by address, as a user joins one; each stops its own
+cluster and no other.
 """
 
 from __future__ import annotations
@@ -10,10 +11,12 @@ import importlib.util
 import os
 import secrets
 import shutil
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -34,6 +37,20 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def _wait_for_port(port: int, process: subprocess.Popen, seconds: float) -> None:
+    """Until something listens on 127.0.0.1:``port``; the process's error if it ended first."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            raise AssertionError(f"ray start ended with {process.returncode}: "
+                                 f"{process.stderr.read().decode()[-2000:]}")
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.5)
+    raise AssertionError(f"nothing listened on 127.0.0.1:{port} within {seconds:g} s")
 
 
 def test_local_workers_give_the_same_table(expected: str) -> None:
@@ -68,17 +85,23 @@ def test_ray_head_node_by_address_gives_the_same_table(
         monkeypatch.setenv(name, value)
     port = _free_port()
     temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # Ray's socket paths must stay short
-    started = subprocess.run([ray_cli, "start", "--head", "--node-ip-address=127.0.0.1",
-                              f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
-                              "--disable-usage-stats", f"--temp-dir={temp}"],
-                             env=dict(os.environ), capture_output=True, text=True, timeout=180)
-    assert started.returncode == 0, started.stderr[-2000:]
+    # --block keeps the head in this process group, so the test stops its own cluster only
+    head = subprocess.Popen([ray_cli, "start", "--head", "--block", "--node-ip-address=127.0.0.1",
+                             f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
+                             "--disable-usage-stats", f"--temp-dir={temp}"],
+                            env=dict(os.environ), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
     try:
+        _wait_for_port(port, head, seconds=180)
         found = sweep(parse_spec(SPEC), backend="ray", address=f"127.0.0.1:{port}",
                       task_timeout=120)
     finally:
-        subprocess.run([ray_cli, "stop", "--force"], env=dict(os.environ), capture_output=True,
-                       timeout=120)
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+            head.wait(timeout=30)
         shutil.rmtree(temp, ignore_errors=True)
     assert found.table() == expected
 
