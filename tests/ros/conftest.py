@@ -12,8 +12,9 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 
+from vigia.monitors.geometry import compose
 from vigia.ros import messages as m
-from vigia.ros.bag import compose, inverse
+from vigia.ros.messages import inverse
 from vigia.supervisor import Telemetry
 
 POSE_COV = "geometry_msgs/msg/PoseWithCovarianceStamped"

@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from vigia.bench.controller import HEADINGS, MARGIN, PathFollower, free_distance
-from vigia.monitors.geometry import wrap_angle
+from vigia.bench.controller import PathFollower
+from vigia.monitors.geometry import MARGIN, freer_side, wrap_angle
 from vigia.supervisor.telemetry import ActionOutcome
 
 if TYPE_CHECKING:
@@ -192,10 +192,8 @@ class MoveAway(Behavior):
         if self.heading is None:
             if backed < spec.back_off and self.elapsed < 2 * spec.back_off / 0.2:
                 return -0.2, 0.0
-            room = free_distance(world.points, HEADINGS, world.robot_spec.radius + MARGIN,
-                                 world.robot_spec.lidar_range)
-            left, right = room[HEADINGS > 0].mean(), room[HEADINGS < 0].mean()
-            self.heading = pose[2] + math.copysign(spec.turn_away, left - right)
+            self.heading = pose[2] + spec.turn_away * freer_side(
+                world.points, world.robot_spec.radius + MARGIN, world.robot_spec.lidar_range)
         error = wrap_angle(self.heading - pose[2])
         if abs(error) < 0.05 or self.elapsed > spec.move_away_time:
             return self.finish(f"backed off {backed:.2f} m and turned "

@@ -17,12 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from vigia.bench.simulation import RobotSpec
-from vigia.monitors.geometry import wrap_angle
+from vigia.monitors.geometry import HEADINGS, MARGIN, free_distance, wrap_angle
 
-#: The clearance the controller keeps beyond the robot's radius, m.
-MARGIN = 0.05
-#: Headings the controller considers, in the robot frame.
-HEADINGS = np.radians(np.arange(-90.0, 90.1, 5.0))
 ALL_ROUND = np.radians(np.arange(-180.0, 180.0, 15.0))
 
 
@@ -30,25 +26,6 @@ def scan_points(angles: np.ndarray, ranges: np.ndarray, range_max: float) -> np.
     """The lidar's hits ``(N, 2)`` in the robot frame (beams that hit nothing left out)."""
     hit = ranges < range_max - 1e-6
     return np.column_stack((ranges[hit] * np.cos(angles[hit]), ranges[hit] * np.sin(angles[hit])))
-
-
-def free_distance(points: np.ndarray, headings: np.ndarray, half_width: float,
-                  horizon: float) -> np.ndarray:
-    """For each heading, how far a body ``2 * half_width`` wide can drive before a hit point.
-
-    A point beside the robot (less than ``half_width`` ahead) blocks only if it is in the body's
-    own width (``half_width - MARGIN``): a robot pressed close to a wall can still drive along
-    it or away from it.
-    """
-    if len(points) == 0:
-        return np.full(len(headings), horizon)
-    ux, uy = np.cos(headings)[:, None], np.sin(headings)[:, None]
-    along = points[:, 0] * ux + points[:, 1] * uy
-    lateral = np.abs(points[:, 1] * ux - points[:, 0] * uy)
-    blocking = (along > 0) & ((lateral < half_width - MARGIN)
-                              | ((lateral < half_width) & (along > half_width)))
-    reach = along - np.sqrt(np.clip(half_width**2 - lateral**2, 0.0, None))
-    return np.clip(np.where(blocking, reach, horizon).min(axis=1), 0.0, horizon)
 
 
 @dataclass(frozen=True)

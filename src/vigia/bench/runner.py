@@ -16,7 +16,7 @@ from vigia.model import POMDP
 from vigia.monitors import build_monitors
 from vigia.supervisor import AdapterError, SimulatedClock, Sink, StopReason
 from vigia.supervisor.config import SupervisorConfig
-from vigia.supervisor.loop import FOLLOW_PATH, RunResult, Supervisor
+from vigia.supervisor.loop import RunResult, Supervisor, recoveries
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,11 +36,7 @@ class BenchRun:
     @property
     def recoveries(self) -> list[str]:
         """The recovery actions in order, each run of repeats once (``GO GO NP`` -> GO NP)."""
-        out: list[str] = []
-        for a in self.actions:
-            if a != FOLLOW_PATH and (not out or out[-1] != a):
-                out.append(a)
-        return out
+        return recoveries(self.actions)
 
     @property
     def reached_goal(self) -> bool:

@@ -20,6 +20,7 @@ from vigia.bench.planner import GridPlanner
 from vigia.bench.scenario import Fault, Scenario
 from vigia.bench.simulation import Simulation
 from vigia.errors import UnknownNameError
+from vigia.monitors import geometry
 from vigia.supervisor.telemetry import Telemetry
 
 #: How near the true goal the robot must be for a task to count as reached.
@@ -197,13 +198,4 @@ class BenchWorld:
 
     def point_ahead(self, distance: float) -> tuple[float, float]:
         """The point ``distance`` metres ahead on the plan from the robot (its heading without)."""
-        pose, path = self.nav.pose, self.nav.path
-        if path is None or len(path) < 2:
-            return (pose[0] + distance * math.cos(pose[2]), pose[1] + distance * math.sin(pose[2]))
-        near = int(np.argmin(np.hypot(*(path - pose[:2]).T)))
-        steps = np.hypot(*np.diff(path[near:], axis=0).T)
-        along = np.concatenate(([0.0], np.cumsum(steps)))
-        i = int(np.searchsorted(along, distance))
-        if i >= len(along):
-            return float(path[-1, 0]), float(path[-1, 1])
-        return float(path[near + i, 0]), float(path[near + i, 1])
+        return geometry.point_ahead(self.nav.path, self.nav.pose, distance)

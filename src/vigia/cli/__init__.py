@@ -40,7 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    cut = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
+    args = build_parser().parse_args(argv[:cut])
+    args.ros_args = argv[cut:]  # ROS's own arguments (remapping, parameters) go to rclpy
     try:
         return int(args._run(args))
     except VigiaError as error:

@@ -26,7 +26,7 @@ MONITOR_KINDS: dict[str, type[Monitor]] = {
     cls.kind: cls
     for cls in (ProgressMonitor, MotionProgressMonitor, LoopMonitor, SpinMonitor, Watchdog)
 }
-SECTIONS = ("monitors", "supervisor")
+SECTIONS = ("monitors", "supervisor", "ros")
 DEFAULT_CONFIG = "monitors.toml"
 
 

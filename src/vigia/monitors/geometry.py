@@ -18,6 +18,39 @@ def compose(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float
     return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
 
 
+#: The clearance a robot keeps beyond its radius, m (the bench's controller and the live node).
+MARGIN = 0.05
+#: The headings a robot weighs for room, in its own frame.
+HEADINGS = np.radians(np.arange(-90.0, 90.1, 5.0))
+
+
+def free_distance(points: np.ndarray, headings: np.ndarray, half_width: float,
+                  horizon: float) -> np.ndarray:
+    """For each heading, how far a body ``2 * half_width`` wide can drive before a hit point
+    (scan points ``(N, 2)`` in the robot frame).
+
+    A point beside the robot (less than ``half_width`` ahead) blocks only if it is in the body's
+    own width (``half_width - MARGIN``): a robot pressed close to a wall can still drive along
+    it or away from it.
+    """
+    if len(points) == 0:
+        return np.full(len(headings), horizon)
+    ux, uy = np.cos(headings)[:, None], np.sin(headings)[:, None]
+    along = points[:, 0] * ux + points[:, 1] * uy
+    lateral = np.abs(points[:, 1] * ux - points[:, 0] * uy)
+    blocking = (along > 0) & ((lateral < half_width - MARGIN)
+                              | ((lateral < half_width) & (along > half_width)))
+    reach = along - np.sqrt(np.clip(half_width**2 - lateral**2, 0.0, None))
+    return np.clip(np.where(blocking, reach, horizon).min(axis=1), 0.0, horizon)
+
+
+def freer_side(points: np.ndarray, half_width: float, horizon: float) -> float:
+    """+1 when there is more room to the left (the mean free distance over the headings), -1
+    when to the right: where Move Away turns."""
+    room = free_distance(points, HEADINGS, half_width, horizon)
+    return math.copysign(1.0, room[HEADINGS > 0].mean() - room[HEADINGS < 0].mean())
+
+
 def wrap_angle(angle: float) -> float:
     """``angle`` in ``[-pi, pi)``."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
@@ -36,6 +69,21 @@ def distance_along(path: np.ndarray, x: float, y: float) -> float:
     near = a + u[:, None] * seg
     i = int(np.argmin(np.hypot(near[:, 0] - x, near[:, 1] - y)))
     return float((1.0 - u[i]) * seg_len[i] + seg_len[i + 1:].sum())
+
+
+def point_ahead(path: np.ndarray | None, pose: Sequence[float], distance: float
+                ) -> tuple[float, float]:
+    """The point ``distance`` metres ahead on ``path`` from its point nearest to ``pose`` (the
+    end of the path if it is shorter); straight ahead of the heading without a path."""
+    if path is None or len(path) < 2:
+        return (pose[0] + distance * math.cos(pose[2]), pose[1] + distance * math.sin(pose[2]))
+    near = int(np.argmin(np.hypot(path[:, 0] - pose[0], path[:, 1] - pose[1])))
+    steps = np.hypot(*np.diff(path[near:], axis=0).T)
+    along = np.concatenate(([0.0], np.cumsum(steps)))
+    i = int(np.searchsorted(along, distance))
+    if i >= len(along):
+        return float(path[-1, 0]), float(path[-1, 1])
+    return float(path[near + i, 0]), float(path[near + i, 1])
 
 
 def distance_to_go(sample: Telemetry) -> float | None:

@@ -25,7 +25,6 @@ degradation, listed in :attr:`Recording.warnings`:
 from __future__ import annotations
 
 import json
-import math
 import sqlite3
 import struct
 from collections import Counter
@@ -39,7 +38,6 @@ from tqdm import tqdm
 
 from vigia.errors import VigiaError, did_you_mean
 from vigia.monitors.base import DEFAULT_MAX_GAP
-from vigia.monitors.geometry import compose
 from vigia.ros import messages as m
 from vigia.supervisor.telemetry import Telemetry
 
@@ -159,14 +157,6 @@ def _read(reader: Reader, path: Path, topics: Topics, time: TimeSource, max_back
                      (vigia[VIGIA_END] or [None])[0])
 
 
-Pose = tuple[float, float, float]
-
-
-def inverse(a: Pose) -> Pose:
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (-c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2])
-
-
 _MISSING = {
     "command": "the commanded speed is unknown (nan), so EPM cannot judge and counts every "
                "sample as nan",
@@ -185,16 +175,12 @@ def _telemetry(events: list[tuple[int, int, int, str, Any]], topics: Topics, tim
     samples: list[Telemetry] = []
     latest, jumps = None, []
     frames: dict[str, str] = {}
-    odom_pose: Pose | None = None
-    correction: Pose | None = None  # map <- odom, from the latest estimate
+    frame = m.OdomToMap()
     before_estimate = 0
     has_estimate = any(e[3] == topics.pose for e in events)
     for log_ns, _, _, topic, msg in events:
         if topic == topics.pose:
-            if odom_pose is not None:
-                pose = msg.pose.pose if hasattr(msg.pose, "pose") else msg.pose
-                estimate = (pose.position.x, pose.position.y, m.yaw(pose.orientation))
-                correction = compose(estimate, inverse(odom_pose))
+            frame.estimate(m.planar(msg.pose.pose if hasattr(msg.pose, "pose") else msg.pose))
         elif topic == topics.cmd_vel:
             twist = msg.twist if hasattr(msg, "twist") else msg
             cmd = (twist.linear.x, twist.angular.z)
@@ -215,9 +201,8 @@ def _telemetry(events: list[tuple[int, int, int, str, Any]], topics: Topics, tim
             latest = t if latest is None else max(latest, t)
             frames.setdefault("odometry", msg.header.frame_id)
             pose, twist = msg.pose.pose, msg.twist.twist
-            odom_pose = (pose.position.x, pose.position.y, m.yaw(pose.orientation))
-            x, y, theta = odom_pose if correction is None else compose(correction, odom_pose)
-            before_estimate += has_estimate and correction is None
+            x, y, theta = frame.to_map(m.planar(pose))
+            before_estimate += has_estimate and not frame.corrected
             if goal is None and plan is not None and len(plan):
                 aim: tuple[float, float] | None = (float(plan[-1, 0]), float(plan[-1, 1]))
             else:

@@ -28,7 +28,6 @@ from vigia.supervisor.telemetry import Telemetry
 from vigia.supervisor.trace import StepRecord
 
 Storage = Literal["mcap", "sqlite3"]
-OK, WARN = 0, 1
 
 
 class BagRecorder:
@@ -89,18 +88,8 @@ class BagRecorder:
         for s in record.samples:
             self._sample(s)
         t = record.t_end
-        fired = {s.monitor: s for s in record.symptoms}
-        statuses: list[tuple[int, str, str, dict[str, object]]] = [
-            (WARN, f"vigia/monitor/{name}", fired[name].why, dict(fired[name].numbers))
-            if name in fired else (OK, f"vigia/monitor/{name}", "no symptom", {})
-            for name in self._monitors]
-        statuses.append((OK, "vigia/belief", ", ".join(f"{n} {p:.3f}"
-                                                       for n, p in record.top_states),
-                         {k: round(p, 6) for k, p in record.marginals.items()}))
-        statuses.append((OK, "vigia/decision", f"{record.next_action}: {record.reason}",
-                         {"action": record.action, "observation": record.observation,
-                          "ended_by": record.ended_by, "next_action": record.next_action}))
-        self._write("/vigia/diagnostics", m.DIAGNOSTIC_ARRAY, t, m.diagnostics(t, statuses))
+        self._write("/vigia/diagnostics", m.DIAGNOSTIC_ARRAY, t,
+                    m.diagnostics(t, m.step_statuses(record, self._monitors)))
         for component, p in record.marginals.items():
             self._write(f"/vigia/belief/{component}", m.FLOAT64, t, m.float64(p))
         self._write("/vigia/action", m.STRING, t,

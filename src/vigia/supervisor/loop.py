@@ -40,6 +40,16 @@ from vigia.supervisor.trace import Sink, StepRecord
 FOLLOW_PATH = "FP"
 
 
+def recoveries(actions: Iterable[str]) -> list[str]:
+    """The recovery actions of a run in order, a repeat of the last one left out (``GO FP GO NP``
+    -> GO NP)."""
+    out: list[str] = []
+    for a in actions:
+        if a != FOLLOW_PATH and (not out or out[-1] != a):
+            out.append(a)
+    return out
+
+
 class StopReason(enum.Enum):
     """Why a run ended."""
 
