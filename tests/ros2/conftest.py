@@ -39,7 +39,12 @@ class Pair:
     def finish(self, timeout: float) -> dict[str, object]:
         """The supervisor's JSON summary once it exits (within ``timeout`` wall seconds)."""
         out, err = self.supervisor.communicate(timeout=timeout)
-        assert out.strip(), f"the supervisor printed nothing; stderr:\n{err[-3000:]}"
+        if not out.strip():
+            if self.robot.poll() is None:
+                self.robot.kill()
+            robot_err = self.robot.communicate(timeout=30)[1]
+            raise AssertionError(f"the supervisor printed nothing; its stderr:\n{err[-3000:]}\n"
+                                 f"the robot's:\n{robot_err[-3000:]}")
         return json.loads(out)
 
     def steps(self) -> int:
@@ -56,13 +61,15 @@ def start_pair(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[...
 
     def start(scenario: str, *, seed: int = 0) -> Pair:
         trace = tmp_path / "trace.jsonl"
+        config = tmp_path / "vigia.toml"  # a busy machine starts the robot slowly
+        config.write_text("[ros.timeouts]\nstartup = 180.0\n")
         robot = subprocess.Popen(
             [*VIGIA, "bench", "serve", "--ros", scenario, "--seed", str(seed), "--rate", "0",
-             "--lockstep", "--wait", "120", "--json"],
+             "--lockstep", "--wait", "180", "--json"],
             env=ros_env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         supervisor = subprocess.Popen(
-            [*VIGIA, "supervise", "--ros", "--json", "--trace", str(trace), "--ros-args", "-p",
-             "use_sim_time:=true"],
+            [*VIGIA, "supervise", "--ros", "--json", "--trace", str(trace), "--config",
+             str(config), "--ros-args", "-p", "use_sim_time:=true"],
             env=ros_env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         started.append(Pair(robot, supervisor, trace))
         return started[-1]

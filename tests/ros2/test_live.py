@@ -47,7 +47,7 @@ def first_starts(steps: list[dict[str, object]]) -> dict[str, float]:
 def test_over_dds_the_robot_gets_the_in_process_recoveries(name: str, start_pair) -> None:  # type: ignore[no-untyped-def]
     pair = start_pair(name)
     local = run_scenario(load_scenario(name), load_model(None), seed=0)
-    summary = pair.finish(timeout=240)
+    summary = pair.finish(timeout=400)
     assert summary["stop_reason"] == "finished", summary["message"]
     assert summary["reached_goal"] and local.reached_goal
     assert summary["tasks"] == [{"place": "b", "ended": "reached", "t": summary["tasks"][0]["t"]}]
@@ -67,7 +67,7 @@ def test_over_dds_the_robot_gets_the_in_process_recoveries(name: str, start_pair
 
 def test_a_killed_robot_ends_the_run_with_a_typed_reason_and_a_whole_trace(start_pair) -> None:  # type: ignore[no-untyped-def]
     pair = start_pair("blocked-corridor")
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 240
     while pair.steps() < 5:
         assert time.monotonic() < deadline and pair.supervisor.poll() is None, "no five steps"
         time.sleep(0.2)

@@ -22,6 +22,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         "until every task ended where the robot reports its tasks)")
     parser.add_argument("--trace", metavar="FILE",
                         help="the JSON-lines trace (default runs/live-DATE-TIME.jsonl)")
+    parser.add_argument("--figure", metavar="PNG", help="draw the run (path, symptoms, "
+                        "recoveries, belief) into PNG at the end")
     parser.add_argument("--json", action="store_true",
                         help="at the end print a JSON object (reached_goal, actions, "
                         "recoveries, tasks, stop_reason, ...)")
@@ -37,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
         raise VigiaError(f"--duration must be a positive number of seconds, got {args.duration}")
     summary = supervise_live(ros_args=getattr(args, "ros_args", []), config_path=args.config,
                              model=args.model, decisor=args.decisor, duration=args.duration,
-                             trace=args.trace, printer=None if args.json else DecisionPrinter())
+                             trace=args.trace, figure=args.figure,
+                             printer=None if args.json else DecisionPrinter())
     if args.json:
         print(json.dumps(summary, allow_nan=False))
     else:

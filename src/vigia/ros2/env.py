@@ -93,10 +93,12 @@ def ros_type(name: str) -> Any:
     return TYPES[name]
 
 
-def start(args: Sequence[str] = (), *, name: str, domain_id: int | None = None) -> tuple[Any, Any]:
+def start(args: Sequence[str] = (), *, name: str, domain_id: int | None = None,
+          signals: bool = True) -> tuple[Any, Any]:
     """A fresh rclpy context and a node ``name`` in it, with the ROS arguments ``args``
-    (``--ros-args -r /odom:=/robot/odom -p use_sim_time:=true``). SIGTERM becomes a
-    KeyboardInterrupt, as Ctrl-C is, so that a stopped node ends its run and trace cleanly."""
+    (``--ros-args -r /odom:=/robot/odom -p use_sim_time:=true``). With ``signals`` SIGTERM
+    becomes a KeyboardInterrupt, as Ctrl-C is, so that a stopped node ends its run and trace
+    cleanly."""
     rc = rclpy()
     from rclpy.signals import SignalHandlerOptions
 
@@ -107,7 +109,8 @@ def start(args: Sequence[str] = (), *, name: str, domain_id: int | None = None) 
         node = rc.create_node(name, context=context)
     except Exception as error:  # the middleware's own exceptions
         raise Ros2Error(f"ROS 2 failed to start: {type(error).__name__}: {error}") from None
-    signal.signal(signal.SIGTERM, _interrupt)
+    if signals:
+        signal.signal(signal.SIGTERM, _interrupt)
     return context, node
 
 

@@ -41,6 +41,8 @@ from vigia.supervisor import ActionOutcome, AdapterError, StepRecord, Telemetry
 NAN = float("nan")
 #: Stamps travel in whole nanoseconds: a tick at 2.9000000000000004 s is reached at 2.9 s.
 _EPSILON = 1e-6
+#: Odometry stamped within this many seconds before a tick is flowing: the tick waits for more.
+_FLOWING = 0.5
 #: At most this many callbacks run after the clock reaches a tick (the messages of that instant).
 _DRAIN = 50
 
@@ -229,7 +231,8 @@ class RosAdapter:
             qos_profile(qos["status"]))
         sub(msg("std_msgs/msg/String"), topics.tasks, self._on_tasks, qos_profile(qos["tasks"]))
         sub(msg("nav_msgs/msg/Odometry"), topics.odom, self._on_odom, qos_profile(qos["odom"]))
-        clock.settled = lambda t: self._odom_t >= t - _EPSILON
+        # a tick waits for the odometry of its instant while odometry flows (not while silent)
+        clock.settled = lambda t: not t - _FLOWING < self._odom_t < t - _EPSILON
         pub = node.create_publisher
         self._drive = pub(msg("geometry_msgs/msg/Twist"), topics.drive, qos_profile(qos["drive"]))
         self._goal_pub = pub(msg("geometry_msgs/msg/PoseStamped"), topics.goal,
@@ -353,6 +356,9 @@ class RosAdapter:
                 f"to {after:.3f} s (a restarted simulation?): start vigia again")
         silent = time.monotonic() - self.clock.heard
         if self.failure is None and silent > self.config.timeouts.robot:
+            self.clock.drain()  # a busy supervisor is not a silent robot: read what is queued
+            silent = time.monotonic() - self.clock.heard
+        if self.failure is None and silent > self.config.timeouts.robot:
             self.failure = RobotGoneError(
                 f"no message from the robot for {silent:.1f} s (wall; the limit is "
                 f"timeouts.robot = {self.config.timeouts.robot:g} s): it stopped or crashed")
@@ -379,6 +385,8 @@ class RosAdapter:
 
     def reset(self, seed: int | None) -> None:
         """A live robot is where it is; samples from before the run are dropped."""
+        self.clock.drain()
+        self.clock.heard = time.monotonic()
         self._pending.clear()
         self._running, self._previous = None, "FP"
 
@@ -720,10 +728,11 @@ class DecisionPublisher:
 def supervise_live(*, ros_args: list[str], config_path: str | None = None,
                    model: str | None = None, decisor: str | None = None,
                    duration: float | None = None, trace: str | None = None,
-                   printer: Any = None) -> dict[str, object]:
+                   figure: str | None = None, printer: Any = None) -> dict[str, object]:
     """``vigia supervise --ros``: start the node, wait for the robot, supervise it until every
     task has ended (a robot that reports its tasks), ``duration`` robot seconds or Ctrl-C; the
-    run's summary (the keys of ``vigia run --json``)."""
+    run's summary (the keys of ``vigia run --json``); ``figure``: a PNG of the run as
+    ``vigia replay`` draws it."""
     from pathlib import Path
 
     from vigia.decision import make_decisor
@@ -745,16 +754,22 @@ def supervise_live(*, ros_args: list[str], config_path: str | None = None,
     try:
         clock = RosClock(node, config)
         adapter = RosAdapter(node, clock, config)
-        adapter.wait_for_robot()
-        sinks: list[Any] = [JsonlTrace(path), DecisionPublisher(adapter)]
+        sinks: list[Any] = [DecisionPublisher(adapter)]
         if printer is not None:
             sinks.append(printer)
         supervisor = Supervisor(pomdp, adapter, clock=clock, config=supervision,
                                 monitors=monitors, decisor=chosen, sinks=sinks)
+        adapter.wait_for_robot()
+        supervisor.sinks.insert(0, JsonlTrace(path))  # the file once there is a robot
         try:
             result = supervisor.run(duration=duration)
             reason, message, steps = result.reason, result.message, result.actions
             elapsed = result.duration
+            if figure is not None:
+                from vigia.plots.replay import plot_replay
+
+                plot_replay(result, figure, f"vigia supervise --ros: {len(steps)} steps, "
+                            f"{' '.join(recoveries(steps)) or 'no recovery'}")
         except KeyboardInterrupt:
             from vigia.supervisor import read_trace
 
@@ -773,7 +788,7 @@ def supervise_live(*, ros_args: list[str], config_path: str | None = None,
             "tasks": report.get("tasks", [{"ended": e} for e in endings]),
             "stop_reason": reason.value, "message": message,
             "error": type(adapter.failure).__name__ if adapter.failure else None,
-            "trace": str(path)}
+            "trace": str(path), **({"figure": figure} if figure else {})}
         return summary
     finally:
         shutdown(context, node)

@@ -82,7 +82,7 @@ class BenchRobot:
         self.lockstep = lockstep
         self._waited_for = -math.inf  # the supervisor's last heartbeat
         self._missed = 0
-        self._events = 0  # callbacks run
+        self._callbacks = 0  # callbacks run
         self.world = BenchWorld(scenario, np.random.default_rng(seed))
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(node)
@@ -137,7 +137,7 @@ class BenchRobot:
         return self.world.time
 
     def _on_goal(self, msg: Any) -> None:
-        self._events += 1
+        self._callbacks += 1
         goal = self.world.nav.goal
         if goal is None or math.hypot(msg.pose.position.x - goal[0],
                                       msg.pose.position.y - goal[1]) > GOAL_MATCH:
@@ -160,7 +160,7 @@ class BenchRobot:
         self._publish_status()
 
     def _on_drive(self, msg: Any, info: Any) -> None:
-        self._events += 1
+        self._callbacks += 1
         if self._own_gid is None:
             self._own_gid = next((bytes(e.endpoint_gid) for e in
                                   self.node.get_publishers_info_by_topic(self.config.topics.drive)
@@ -169,7 +169,7 @@ class BenchRobot:
             self.external = (msg.linear.x, msg.angular.z, self.now)
 
     def _on_blocked(self, msg: Any) -> None:
-        self._events += 1
+        self._callbacks += 1
         info = msg.info
         cells = np.asarray(msg.data, dtype=np.int16).reshape(info.height, info.width)
         rows, cols = np.nonzero(cells >= 50)
@@ -181,7 +181,7 @@ class BenchRobot:
             self._replan = True
 
     def _on_initial_pose(self, msg: Any) -> None:
-        self._events += 1
+        self._callbacks += 1
         self._relocalize_at = (self.now + self.scenario.behaviors.relocalize_time,
                                (m.planar(msg.pose.pose), msg.pose.covariance))
 
@@ -209,17 +209,17 @@ class BenchRobot:
         return response
 
     def _on_diagnostics(self, msg: Any) -> None:
-        self._events += 1
+        self._callbacks += 1
         asks = any(s.name == "vigia/help" and s.level == m.ERROR for s in msg.status)
         if asks and self._help_at is None:
             self._help_at = self.now + self.scenario.behaviors.help_delay
 
     def _on_decision(self, msg: Any) -> None:
-        self._events += 1
+        self._callbacks += 1
         self.supervised = True
 
     def _on_heartbeat(self, msg: Any) -> None:
-        self._events += 1
+        self._callbacks += 1
         self._waited_for = max(self._waited_for, m.seconds(msg.clock))
 
     def _keep_step(self) -> None:
@@ -239,9 +239,9 @@ class BenchRobot:
             self.executor.spin_once(timeout_sec=min(left, 0.05))
         self._missed = 0
         for _ in range(20):  # the tick's commands, sent before its heartbeat
-            before = self._events
+            before = self._callbacks
             self.executor.spin_once(timeout_sec=0.0)
-            if self._events == before:
+            if self._callbacks == before:
                 break
 
     # -- the loop ---------------------------------------------------------------------------
