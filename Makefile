@@ -18,5 +18,4 @@ test: $(STAMP)
 	$(VENV)/bin/pytest -q -n 2
 
 bench: $(STAMP)
-	$(VENV)/bin/pip install -q -e '.[test,bench]'
 	for b in benchmarks/bench_*.py; do $(VENV)/bin/python $$b || exit 1; done

@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from vigia.bench.controller import PathFollower
+from vigia.core.telemetry import ActionOutcome
 from vigia.monitors.geometry import MARGIN, freer_side, wrap_angle
-from vigia.supervisor.telemetry import ActionOutcome
 
 if TYPE_CHECKING:
     from vigia.bench.world import BenchWorld

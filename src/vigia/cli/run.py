@@ -62,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.list:
         for name in scenario_names():
-            print(f"{name:<24} {load_scenario(name).description}")
+            scenario = load_scenario(name)
+            print(f"{name:<30} {scenario.split:<10} {scenario.description}")
         return 0
     if args.scenario is None:
         raise VigiaError("name a scenario (vigia run --list shows them)")
@@ -81,13 +82,13 @@ def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrin
     """Run ``scenario``, write its trace and figure into ``out`` (and a bag into ``bag``);
     ``printer`` prints the decisions and the outcome. The run's summary."""
     from vigia.bench.runner import run_scenario
-    from vigia.decision import make_decisor
+    from vigia.decision import solved_decisor
     from vigia.formats import load_model
     from vigia.plots.bench import plot_run
     from vigia.supervisor import JsonlTrace
 
     pomdp = load_model(model)
-    chosen = make_decisor(decisor, pomdp) if decisor else None  # a bad name before any file
+    chosen = solved_decisor(decisor, pomdp) if decisor else None  # a bad name before any file
     stem = out / f"{scenario.name}-seed{seed}"
     sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
     if bag is not None:

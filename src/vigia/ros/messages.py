@@ -14,11 +14,14 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
+from vigia.core.telemetry import Telemetry
+from vigia.extras import require
 from vigia.monitors.geometry import compose
-from vigia.supervisor.telemetry import Telemetry
 from vigia.supervisor.trace import StepRecord
+
+_typesys = require("ros", "rosbags.typesys")
+Stores, get_typestore = _typesys.Stores, _typesys.get_typestore
 
 #: The type store vigia reads and writes with: ROS 2 Humble's standard messages.
 TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from vigia.errors import ConfigError, did_you_mean
-from vigia.monitors.config import read_config
+from vigia.core.config import check_keys, read_config
+from vigia.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -166,11 +166,11 @@ class RosConfig:
         """The settings of a parsed config's ``[ros]`` table (defaults where absent)."""
         section = _section(table, "ros", source)
         where = f"{source}: [ros]"
-        _known(section, ("node", "frame", "topics", "services", "qos", "timeouts", "actions"),
+        check_keys(section, ("node", "frame", "topics", "services", "qos", "timeouts", "actions"),
                where)
         qos = dict(DEFAULT_QOS)
         for name, spec in _section(section, "qos", where).items():
-            _known({name: None}, list(DEFAULT_QOS), f"{where}.qos")
+            check_keys({name: None}, list(DEFAULT_QOS), f"{where}.qos")
             qos[name] = _build(QoS, spec, f"{where}.qos.{name}", qos[name])
         return RosConfig(
             node=str(_typed(section.get("node", "vigia"), "vigia", f"{where}.node")),
@@ -196,20 +196,13 @@ def _section(table: Mapping[str, object], key: str, where: str) -> Mapping[str, 
     return body
 
 
-def _known(table: Mapping[str, object], known: list[str] | tuple[str, ...], where: str) -> None:
-    for key in table:
-        if key not in known:
-            raise ConfigError(f"{where}: unknown key {key!r}{did_you_mean(key, known)}; "
-                              f"known: {', '.join(known)}")
-
-
 def _build(cls: type, body: object, where: str, default: Any) -> Any:
     """``default`` with the keys of the TOML table ``body`` (known keys only, each of the
     default's type)."""
     if not isinstance(body, Mapping):
         raise ConfigError(f"{where} must be a table, got {body!r}")
     names = [f.name for f in fields(cls)]
-    _known(body, names, where)
+    check_keys(body, names, where)
     values = {n: getattr(default, n) for n in names}
     values.update({n: _typed(v, values[n], f"{where}.{n}") for n, v in body.items()})
     try:

@@ -11,7 +11,6 @@ and benchmarks give each process so that runs side by side never see each other.
 from __future__ import annotations
 
 import fcntl
-import importlib
 import os
 import signal
 import tempfile
@@ -21,10 +20,10 @@ from types import FrameType
 from typing import IO, Any
 
 from vigia.errors import VigiaError
+from vigia.extras import require
 
 #: The middleware the wheels ship.
 RMW = "rmw_fastrtps_cpp"
-INSTALL_HINT = "pip install 'vigia[ros2]' (the ROS 2 client from the package index, no ROS install)"
 
 #: A Fast DDS profile that opens no transport but the loopback interface and shared memory.
 LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
@@ -58,13 +57,10 @@ class Ros2Error(VigiaError):
 
 
 def rclpy() -> Any:
-    """The ``rclpy`` module, with the middleware chosen; a :class:`Ros2Error` naming the extra to
-    install when the wheels are missing."""
+    """The ``rclpy`` module, with the middleware chosen; a
+    :class:`~vigia.extras.MissingExtraError` naming the extra when the wheels are missing."""
     os.environ.setdefault("RMW_IMPLEMENTATION", RMW)
-    try:
-        return importlib.import_module("rclpy")
-    except ImportError as error:
-        raise Ros2Error(f"ROS 2 is not installed ({error}): {INSTALL_HINT}") from None
+    return require("ros2", "rclpy")
 
 
 class RclpyTypes(Mapping[str, Any]):
@@ -73,10 +69,10 @@ class RclpyTypes(Mapping[str, Any]):
 
     def __getitem__(self, name: str) -> Any:
         package, kind, type_name = name.split("/")
-        try:
-            return getattr(importlib.import_module(f"{package}.{kind}"), type_name)
-        except (ImportError, AttributeError) as error:
-            raise Ros2Error(f"no ROS 2 type {name} ({error}): {INSTALL_HINT}") from None
+        module = require("ros2", f"{package}.{kind}")
+        if not hasattr(module, type_name):
+            raise Ros2Error(f"no ROS 2 type {name} in the installed {package}")
+        return getattr(module, type_name)
 
     def __iter__(self):  # type: ignore[no-untyped-def]
         return iter(())
