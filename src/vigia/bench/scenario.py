@@ -18,7 +18,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -30,6 +29,7 @@ from vigia.bench.controller import ControllerSpec
 from vigia.bench.floor import Floor, read_floor
 from vigia.bench.localization import LocalizationSpec
 from vigia.bench.simulation import Obstacle, RobotSpec
+from vigia.core.io import parse_toml, read_text
 from vigia.errors import ConfigError, ParseError, UnknownNameError, did_you_mean
 from vigia.monitors.config import read_config
 
@@ -206,17 +206,8 @@ def load_scenario(name: str) -> Scenario:
     :class:`ConfigError` naming ``FILE:LINE:COL``, the key and what it should be."""
     path = scenario_path(name)
     source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{source}: cannot read the scenario: {error}") from None
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        where = re.search(r"\(at line (\d+), column (\d+)\)", str(error))
-        line, col = (where[1], where[2]) if where else (text.count("\n") + 1, 1)
-        raise ConfigError(f"{source}:{line}:{col}: not valid TOML: "
-                          f"{str(error).split(' (at')[0]}") from None
+    text = read_text(path, what="scenario")
+    table = parse_toml(text, source)
     return _scenario(path.stem, _Table(table, (), _Where(source, text)), path.parent)
 
 
@@ -419,10 +410,8 @@ def _floor(table: _Table, folder: Path) -> Floor:
         raise table.error("floor", f"floor {name!r}: there is no {shown}")
     try:
         return read_floor(path, cell=cell)
-    except ParseError as error:
+    except ParseError as error:  # read_floor reads through vigia.core.io: all else is typed
         raise table.error("floor", f"floor {name!r}: {error}") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise table.error("floor", f"floor {name!r}: cannot read it: {error}") from None
 
 
 def _supervision_config(table: _Table) -> dict[str, Any]:

@@ -30,13 +30,13 @@ from __future__ import annotations
 import fnmatch
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from vigia.core.io import parse_toml, read_text
 from vigia.errors import ConfigError, UnknownNameError, did_you_mean
 from vigia.formats.numbers import ModelNumber, model_numbers
 
@@ -124,14 +124,7 @@ class SweepSpec:
 def read_spec(path: str | Path) -> SweepSpec:
     """The sweep file ``path``, checked; a bad file is a :class:`ConfigError` naming it."""
     source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{source}: cannot read the sweep file: {error}") from None
-    try:
-        table = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{source}: not valid TOML: {error}") from None
+    table = parse_toml(read_text(path, what="sweep file"), source)
     try:
         return parse_spec(table, source)
     except ConfigError as error:
@@ -182,10 +175,7 @@ def _model_text(model: str) -> str:
         from vigia.model.robot import robot_text
 
         return robot_text()
-    try:
-        return Path(model).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise ConfigError(f"model {model!r}: cannot read it: {error}") from None
+    return read_text(model, what="model")
 
 
 def _params(table: dict[str, Any], numbers: dict[str, ModelNumber], mode: str, target: str
