@@ -106,10 +106,10 @@ def main() -> int:
 
 def _policy(path: Path | None, seconds: float) -> object:
     """vigia-POLICY's alpha vectors: read from ``path``, or solved once for ``seconds``."""
-    from vigia.model.robot import robot_model
+    from vigia.formats.embedded import robot_model
 
     if path is not None:
-        from vigia.formats import read_alpha
+        from vigia.formats.alpha import read_alpha
 
         return read_alpha(path)
     from vigia.solvers.pointbased import solve

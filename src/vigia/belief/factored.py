@@ -329,6 +329,25 @@ class JunctionTree:
         self._from_child = [{c: self._where(i, self._sep[c]) for c in self.children[i]}
                             for i in range(len(cliques))]
         self._down_at = [self._where(i, self._sep[i]) for i in range(len(cliques))]
+        self._ones = [np.ones([1] * len(c)) for c in cliques]
+        self._own_axis = [c.index(order[i]) for i, c in enumerate(cliques)]
+        #: The axes of the parent's layout a message to clique ``c`` sums out.
+        self._to_child = [self._axes(p, self._sep[c]) if p >= 0 else ()
+                          for c, p in enumerate(self.parent)]
+        self._need: dict[tuple[int, ...], set[int]] = {}
+
+    def _needed(self, wanted: tuple[int, ...]) -> set[int]:
+        """The cliques on the way from a root to each wanted one."""
+        need = self._need.get(wanted)
+        if need is None:
+            need = set(wanted)
+            for i in wanted:
+                p = self.parent[i]
+                while p >= 0 and p not in need:
+                    need.add(p)
+                    p = self.parent[p]
+            self._need[wanted] = need
+        return need
 
     def _shape(self, i: int, scope: Sequence[int]) -> tuple[int, ...]:
         return tuple(self.sizes[v] if v in scope else 1 for v in self.cliques[i])
@@ -353,24 +372,19 @@ class JunctionTree:
             if home < 0:
                 total *= float(table)
         count = len(self.cliques)
-        base: list[np.ndarray] = [np.ones(())] * count
-        up: list[np.ndarray] = [np.ones(())] * count
+        base: list[np.ndarray] = [self._ones[i] for i in range(count)]
+        up: list[np.ndarray] = list(base)
         for i in range(count):  # elimination order: children come first
-            here = np.ones([1] * len(self.cliques[i]))
+            here = base[i]
             for t, shape in self._assigned[i]:
                 here = here * tables[t].reshape(shape)
             base[i] = here
             for c, where in self._from_child[i].items():
                 here = here * self._view(up[c], where)
-            up[i] = here.sum(axis=self.cliques[i].index(self.variables[i]))
+            up[i] = here.sum(axis=self._own_axis[i])
             if self.parent[i] < 0:
                 total *= float(up[i])
-        need = set(wanted)
-        for i in wanted:  # every clique on the way from a root to a wanted one
-            p = self.parent[i]
-            while p >= 0 and p not in need:
-                need.add(p)
-                p = self.parent[p]
+        need = self._needed(tuple(wanted))
         beliefs: dict[int, np.ndarray] = {}
         for i in reversed(range(count)):  # parents first
             if i not in need:
@@ -385,7 +399,7 @@ class JunctionTree:
                     for o, where in kids.items():
                         if o != c:
                             others = others * self._view(up[o], where)
-                    beliefs[-1 - c] = np.sum(others, axis=self._axes(i, self._sep[c]))
+                    beliefs[-1 - c] = np.sum(others, axis=self._to_child[c])
             if i in wanted:
                 full = inner
                 for c, where in kids.items():
@@ -417,34 +431,43 @@ class FactoredBelief:
         tensor = _einsum(list(zip(self.tables, labels, strict=True)), [("x", k) for k in range(n)])
         return tensor.ravel(order="F")
 
-    def component_marginal(self, k: int) -> np.ndarray:
-        """``P(component k = v)`` for each value ``v``."""
-        for cluster, table in zip(self.clusters, self.tables, strict=True):
-            if k in cluster:
-                axis = cluster.index(k)
-                return table.sum(axis=tuple(i for i in range(table.ndim) if i != axis))
-        raise VigiaError(f"component {k} is in no cluster of this belief")
-
     def best(self, count: int = 1) -> list[tuple[float, tuple[int, ...]]]:
         """The ``count`` most likely joint states, as (probability, value per component), best
         first: a beam over the clusters, exact for a product (ties: the lowest flat index)."""
-        n = sum(len(c) for c in self.clusters)
-        beam: list[tuple[float, dict[int, int]]] = [(1.0, {})]
-        for cluster, table in zip(self.clusters, self.tables, strict=True):
+        beam: list[tuple[float, tuple[int, ...]]] = [(1.0, ())]
+        for table in self.tables:
             flat = table.ravel(order="F")  # the first component varies fastest, as in flat
             if count == 1:
-                top = np.array([np.argmax(flat)])  # ties: the lowest flat index
+                top = [int(np.argmax(flat))]
             elif count < flat.size:
-                top = np.argpartition(-flat, count - 1)[:count]
-                top = top[np.lexsort((top, -flat[top]))]
+                part = np.argpartition(-flat, count - 1)[:count]
+                top = part[np.lexsort((part, -flat[part]))].tolist()
             else:
-                top = np.argsort(-flat, kind="stable")
-            entries = [(float(flat[i]), np.unravel_index(i, table.shape, order="F"))
-                       for i in top]
-            beam = heapq.nlargest(count, (
-                (p * q, {**values, **dict(zip(cluster, map(int, idx), strict=True))})
-                for p, values in beam for q, idx in entries), key=lambda e: e[0])
-        return [(p, tuple(v[k] for k in range(n))) for p, v in beam]
+                top = np.argsort(-flat, kind="stable").tolist()
+            beam = heapq.nlargest(count, ((p * float(flat[i]), (*picks, i))
+                                          for p, picks in beam for i in top),
+                                  key=lambda entry: entry[0])
+        n = sum(len(c) for c in self.clusters)
+        out = []
+        for p, picks in beam:
+            values = [0] * n
+            for cluster, table, i in zip(self.clusters, self.tables, picks, strict=True):
+                for k, v in zip(cluster, np.unravel_index(i, table.shape, order="F"),
+                                strict=True):
+                    values[k] = int(v)
+            out.append((p, tuple(values)))
+        return out
+
+    def marginals(self) -> list[np.ndarray]:
+        """``P(component k = v)`` for every component ``k``, in order."""
+        out: list[np.ndarray] = [np.empty(0)] * sum(len(c) for c in self.clusters)
+        for cluster, table in zip(self.clusters, self.tables, strict=True):
+            if len(cluster) == 1:
+                out[cluster[0]] = table
+                continue
+            for axis, k in enumerate(cluster):
+                out[k] = table.sum(axis=tuple(i for i in range(table.ndim) if i != axis))
+        return out
 
 
 class FactoredFilter:
@@ -452,17 +475,18 @@ class FactoredFilter:
 
     ``method`` is ``"auto"`` (exact while the joint has at most ``exact_limit`` states, else
     projected), ``"exact"`` or ``"projected"``; ``clusters`` (component names per cluster) sets a
-    projected belief's clusters (default: :func:`default_clusters`). :attr:`method` and
+    projected belief's clusters (default: :func:`default_clusters`); ``clique_limit`` its
+    junction trees' largest clique (default :data:`CLIQUE_LIMIT`). :attr:`method` and
     :meth:`describe` say what was chosen. Observations are mappings (component name to value
     name) or the names of the fired binary components; components not named are absent.
     """
 
     def __init__(self, model: FactoredModel, *, method: str = "auto",
                  clusters: Sequence[Sequence[str]] | None = None,
-                 exact_limit: int = EXACT_LIMIT) -> None:
+                 exact_limit: int = EXACT_LIMIT, clique_limit: int = CLIQUE_LIMIT) -> None:
         if method not in ("auto", "exact", "projected"):
             raise VigiaError(f"method must be 'auto', 'exact' or 'projected', not {method!r}")
-        self.model = model
+        self.model, self.clique_limit = model, clique_limit
         self.laws = LocalLaws(model)
         self.sizes = self.laws.sizes
         n = len(self.sizes)
@@ -501,12 +525,12 @@ class FactoredFilter:
         widest = max(math.prod(self.sizes[k] for k in c) for c in self.clusters)
         trees = [self._tree(a) for a in range(len(self.model.actions))]
         sequential = [self.model.actions[a] for a, t in enumerate(trees)
-                      if t.largest > CLIQUE_LIMIT]
+                      if t.largest > self.clique_limit]
         text = (f"factored projected (Boyen-Koller): {len(self.clusters)} clusters of at most "
                 f"{widest} states over {n} components ({S:.3g} joint states); largest junction-"
                 f"tree clique {max(t.largest for t in trees)} entries")
         if sequential:
-            text += (f"; under {' '.join(sequential)} over {CLIQUE_LIMIT}: likelihoods "
+            text += (f"; under {' '.join(sequential)} over {self.clique_limit}: likelihoods "
                      "conditioned on one at a time")
         return text
 
@@ -569,6 +593,10 @@ class FactoredFilter:
         """The observation components some action observes (the monitors' may report)."""
         return frozenset(c for names in self.model.observable.values() for c in names)
 
+    def observed_by(self, action: int) -> frozenset[str]:
+        """The observation components ``action`` can observe (the factored file's list)."""
+        return frozenset(self.model.observable.get(self.model.actions[action], ()))
+
     # -- the update ------------------------------------------------------------------------
 
     def predict(self, belief: FactoredBelief, action: int | str) -> FactoredBelief:
@@ -600,7 +628,8 @@ class FactoredFilter:
         component, or as :meth:`observation` takes it); an observation the model gives
         probability 0 raises :class:`~vigia.errors.ImpossibleObservationError`."""
         a = self._action(action)
-        if not (isinstance(observation, Sequence) and not isinstance(observation, str)
+        m = len(self.model.observation_components)
+        if not (isinstance(observation, Sequence) and len(observation) == m and m
                 and all(isinstance(v, int | np.integer) for v in observation)):
             observation = self.observation(observation)  # type: ignore[arg-type]
         values = tuple(int(v) for v in observation)  # type: ignore[union-attr]
@@ -621,7 +650,7 @@ class FactoredFilter:
             return self._project(tree, tables, len(tables) - len(ones), n, a, values)
         predicted = self.predict(belief, a)
         tree = self._tree(a)
-        if tree.largest > CLIQUE_LIMIT:
+        if tree.largest > self.clique_limit:
             return self._sequential(predicted, likelihoods, a, values)
         return self._project(tree, [*predicted.tables, *(t for _, t in likelihoods)], 0, 0, a,
                              values)
@@ -666,7 +695,7 @@ class FactoredFilter:
         current (``k``) and next (``n + k``) values together: projecting the prediction first
         would add an error Boyen and Koller's scheme does not have. ``None`` where every
         cluster holds its components' parents (the prediction is then a product already) or
-        the tree would exceed :data:`CLIQUE_LIMIT` (then: predict, project, condition)."""
+        the tree would exceed the clique limit (then: predict, project, condition)."""
         key = -1 - a
         if key not in self._trees:
             factors = self.laws.transitions[a]
@@ -680,7 +709,7 @@ class FactoredFilter:
                             for f in self.laws.observations[a] if f is not None),
                           *(tuple(n + v for v in c) for c in self.clusters)]
                 tree = JunctionTree(self.sizes * 2, scopes)
-                self._trees[key] = tree if tree.largest <= CLIQUE_LIMIT else None
+                self._trees[key] = tree if tree.largest <= self.clique_limit else None
         return self._trees[key]
 
     def _tree(self, a: int) -> JunctionTree:
@@ -726,8 +755,7 @@ class FactoredFilter:
         """``P(label)`` for every non-nominal value's label (``NNP``, ``battery-low``), in
         declaration order, as :func:`vigia.model.joint.component_marginals` gives them."""
         out: dict[str, float] = {}
-        for k, comp in enumerate(self.model.components):
-            p = belief.component_marginal(k)
+        for comp, p in zip(self.model.components, belief.marginals(), strict=True):
             for v in range(1, len(comp.values)):
                 out[comp.label(v)] = float(p[v])  # type: ignore[index]
         return out

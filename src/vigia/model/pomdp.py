@@ -19,6 +19,7 @@ import scipy.sparse as sp
 
 from vigia.core.io import Budget
 from vigia.errors import ModelError, UnknownNameError
+from vigia.model.rewards import WILDCARD, RewardRules, expected_rewards
 
 Matrix = np.ndarray | sp.csr_array
 Storage = Literal["auto", "dense", "sparse"]
@@ -27,7 +28,6 @@ Storage = Literal["auto", "dense", "sparse"]
 ROW_TOLERANCE = 1e-5
 #: Above this many numbers per action, ``auto`` storage goes sparse when the matrix is sparse.
 DENSE_LIMIT = 4_000_000
-WILDCARD = -1
 
 
 def default_memory_budget() -> int:
@@ -36,44 +36,21 @@ def default_memory_budget() -> int:
     return Budget.default().bytes
 
 
-@dataclass(frozen=True, eq=False)
-class RewardRules:
-    """Rewards ``R(a, s, s', z)`` as Cassandra's format states them.
+@dataclass(frozen=True)
+class Parts:
+    """The components behind a model's joint states and observations, as structure.
 
-    Entries in file order; ``WILDCARD`` (-1) in a position matches every index; where several
-    entries match, the last one wins; where none does, the reward is 0. Values are rewards (a
-    ``values: cost`` file is negated on reading).
+    ``state_components`` are the state components' labels in declaration order (a binary
+    component's name, ``NAME-VALUE`` for each non-nominal value of a multi-valued one);
+    ``states[s]`` the labels true in joint state ``s``; likewise ``observation_components`` and
+    ``observations[z]``, the components fired in joint observation ``z``. A factored model's
+    compile sets them; a plain file has none (see :mod:`vigia.model.joint`).
     """
 
-    action: np.ndarray
-    state: np.ndarray
-    next_state: np.ndarray
-    observation: np.ndarray
-    value: np.ndarray
-
-    @staticmethod
-    def from_rows(rows: list[tuple[int, int, int, int, float]]) -> RewardRules:
-        table = np.array(rows, dtype=np.float64).reshape(-1, 5)
-        idx = table[:, :4].astype(np.int64)
-        return RewardRules(idx[:, 0], idx[:, 1], idx[:, 2], idx[:, 3], table[:, 4].copy())
-
-    def __len__(self) -> int:
-        return int(self.value.shape[0])
-
-    def rows(self) -> list[tuple[int, int, int, int, float]]:
-        return [
-            (int(a), int(s), int(s2), int(z), float(v))
-            for a, s, s2, z, v in zip(
-                self.action, self.state, self.next_state, self.observation, self.value,
-                strict=True,
-            )
-        ]
-
-    def same_as(self, other: RewardRules) -> bool:
-        return all(
-            np.array_equal(getattr(self, f), getattr(other, f))
-            for f in ("action", "state", "next_state", "observation", "value")
-        )
+    state_components: tuple[str, ...]
+    states: tuple[frozenset[str], ...]
+    observation_components: tuple[str, ...]
+    observations: tuple[frozenset[str], ...]
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,6 +67,8 @@ class POMDP:
     rewards: RewardRules
     #: Where the model came from (a file path, ``"<robot>"``), for messages.
     source: str = "<model>"
+    #: The components behind the joint names, where the model was compiled from a factored one.
+    parts: Parts | None = field(default=None, compare=False, repr=False)
     _index: dict[str, dict[str, int]] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -111,9 +90,7 @@ class POMDP:
     @cached_property
     def R(self) -> np.ndarray:
         """Expected immediate reward ``R[a, s]``, shape ``(A, S)``."""
-        from vigia.model.rewards import expected_rewards
-
-        return expected_rewards(self)
+        return expected_rewards(self.rewards, self.T, self.O, self.num_states)
 
     def _lookup(self, kind: str, names: tuple[str, ...], name: str) -> int:
         table = self._index.get(kind)
@@ -148,7 +125,7 @@ class POMDP:
             self.states, self.actions, self.observations, self.discount, self.start,
             tuple(choose_storage(m, storage) for m in self.T),
             tuple(choose_storage(m, storage) for m in self.O),
-            self.rewards, self.source,
+            self.rewards, self.source, self.parts,
         )
 
 

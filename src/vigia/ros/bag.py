@@ -32,12 +32,12 @@ from typing import Any, Literal
 
 from tqdm import tqdm
 
+import vigia.ros.messages as m
 from vigia.core.io import foreign, parse_json
 from vigia.core.telemetry import Telemetry
 from vigia.errors import did_you_mean
 from vigia.extras import require
 from vigia.monitors.base import DEFAULT_MAX_GAP
-from vigia.ros import messages as m
 from vigia.ros.mcap import BagError, readable, scan
 
 Reader = require("ros", "rosbags.rosbag2").Reader
