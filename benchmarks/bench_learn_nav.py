@@ -54,17 +54,23 @@ def main() -> int:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--doc", default="docs/learning.md", help="'' to write no doc")
+    parser.add_argument("--traces", help="keep the tuning runs' traces in this folder (default: "
+                        "a temporary one); traces already there are not run again")
     args = parser.parse_args()
     names = scenario_names()
     tuning = [n for n in names if split_of(n) == "tuning"]
     evaluation = [n for n in names if split_of(n) == "evaluation"]
     print(f"tuning: {' '.join(tuning)}\nevaluation: {' '.join(evaluation)}", file=sys.stderr)
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory() as folder, multiprocessing.Pool(args.jobs) as pool:
-        traces = [str(Path(folder) / f"{n}-{s}.jsonl") for n in tuning for s in range(args.seeds)]
+    with tempfile.TemporaryDirectory() as temporary, multiprocessing.Pool(args.jobs) as pool:
+        folder = Path(args.traces or temporary)
+        folder.mkdir(parents=True, exist_ok=True)
+        traces = [str(folder / f"{n}-{s}.jsonl") for n in tuning for s in range(args.seeds)]
         tasks = [(None, n, s, traces[i * args.seeds + s]) for i, n in enumerate(tuning)
                  for s in range(args.seeds)]
-        list(pool.imap_unordered(one, tasks))
+        done = {t for t in traces if Path(t).is_file() and '"kind": "end"' in
+                Path(t).read_text(encoding="utf-8")}
+        list(pool.imap_unordered(one, [t for t in tasks if t[3] not in done]))
         hand = robot_factored()
         runs = read_runs(hand, traces)
         contradicting = impossible_runs(hand, runs)  # the bench's truth against the structure
