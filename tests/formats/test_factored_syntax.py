@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from vigia.errors import ModelError, ParseError, VigiaError
 from vigia.formats import load_factored, load_model
+from vigia.formats.embedded import robot_factored
 from vigia.formats.factored import dump_factored, is_factored, parse_factored, read_factored
 from vigia.model.factored import (
     AnyOf,
@@ -22,7 +23,6 @@ from vigia.model.factored import (
     RewardRule,
     TransitionRule,
 )
-from vigia.model.robot import robot_factored
 
 EVERY_FORM = """
 # every statement form once
@@ -134,9 +134,9 @@ def test_plain_files_go_to_the_cassandra_reader(tmp_path):
 
 
 def test_unreadable_files_are_a_clear_error(tmp_path):
-    with pytest.raises(VigiaError, match=r"cannot read the model .*nowhere\.pomdp"):
+    with pytest.raises(VigiaError, match=r"nowhere\.pomdp: cannot read the model"):
         load_model(tmp_path / "nowhere.pomdp")
-    with pytest.raises(VigiaError, match=r"cannot read .*nowhere\.pomdp"):
+    with pytest.raises(VigiaError, match=r"nowhere\.pomdp: cannot read the model"):
         read_factored(tmp_path / "nowhere.pomdp")
 
 
