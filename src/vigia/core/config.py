@@ -21,7 +21,7 @@ from vigia.errors import ConfigError, did_you_mean
 __all__ = ["DEFAULT_CONFIG", "SECTIONS", "check_keys", "in_range", "parse_toml", "read_config"]
 
 #: The sections of a run's config file.
-SECTIONS = ("monitors", "supervisor")
+SECTIONS = ("monitors", "supervisor", "ros")
 #: vigia's own config file, in its package data.
 DEFAULT_CONFIG = "monitors.toml"
 
