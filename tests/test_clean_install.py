@@ -2,7 +2,7 @@
 matplotlib: the core install is what the supervisor needs, no more.
 
 It builds a virtual environment without the system's site-packages, so it needs the package
-registry (or pip's cache) and up to two minutes: it runs where ``CI=true`` or
+registry (or pip's cache) and up to five minutes: it runs where ``CI=true`` or
 ``VIGIA_CLEAN_VENV=1``.
 """
 
@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-BUDGET = 120.0  # seconds for the install and the run together
+BUDGET = 300.0  # seconds for the install and the run together (a cold pip cache takes longer)
 
 pytestmark = pytest.mark.skipif(
     os.environ.get("CI") != "true" and os.environ.get("VIGIA_CLEAN_VENV") != "1",

@@ -308,3 +308,14 @@ def test_the_nominal_action_and_the_monitors_it_runs_come_from_the_model(robot, 
     result = Supervisor(deaf, adapter, clock=clock).run(seed=1, duration=30.0)
     assert not any(s.monitor == "EPM" for step in result.steps for s in step.symptoms)
     assert any(s.monitor == "EPM" for step in plain.steps for s in step.symptoms)
+
+
+def test_warming_up_changes_nothing_the_run_does(robot, corridor):
+    clock, adapter = corridor()
+    cold = Supervisor(robot, adapter, clock=clock).run()
+    clock, adapter = corridor()
+    warm = Supervisor(robot, adapter, clock=clock)
+    warm.warm_up()
+    again = warm.run()
+    assert again.actions == cold.actions
+    assert [s.top_states for s in again.steps] == [s.top_states for s in cold.steps]

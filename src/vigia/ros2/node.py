@@ -735,7 +735,7 @@ def supervise_live(*, ros_args: list[str], config_path: str | None = None,
     ``vigia replay`` draws it."""
     from pathlib import Path
 
-    from vigia.decision import make_decisor
+    from vigia.decision import solved_decisor
     from vigia.formats import load_model
     from vigia.monitors import build_monitors
     from vigia.monitors.config import read_config
@@ -746,7 +746,7 @@ def supervise_live(*, ros_args: list[str], config_path: str | None = None,
     table, source = read_config(config_path)
     config = RosConfig.from_table(table, source)
     pomdp = load_model(model)
-    chosen = make_decisor(decisor, pomdp) if decisor else None
+    chosen = solved_decisor(decisor, pomdp) if decisor else None
     supervision = SupervisorConfig.from_table(table, source)
     monitors = build_monitors(table, source)
     path = Path(trace or f"runs/live-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
@@ -759,6 +759,7 @@ def supervise_live(*, ros_args: list[str], config_path: str | None = None,
             sinks.append(printer)
         supervisor = Supervisor(pomdp, adapter, clock=clock, config=supervision,
                                 monitors=monitors, decisor=chosen, sinks=sinks)
+        supervisor.warm_up()  # before the robot waits on us: compiling is no silence of its
         adapter.wait_for_robot()
         supervisor.sinks.insert(0, JsonlTrace(path))  # the file once there is a robot
         try:

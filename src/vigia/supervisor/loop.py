@@ -162,6 +162,16 @@ class Supervisor:
                                   f"observation component of {model.source} (it has "
                                   f"{', '.join(sorted(observable))}): set its component")
 
+    def warm_up(self) -> None:
+        """Do once, and forget, what the first steps will do: a belief update for each action and
+        a decision. Compiled kernels (numba) take seconds on a cold cache; a live robot that
+        waits for the first decision must not wait for them. Call it before connecting."""
+        belief = self.updater.start()
+        for action in range(len(self.model.actions)):
+            self.updater.update_or_predict(belief, action, self.updater.observation(()))
+        self.decisor.decide(belief)
+        self.decisor.reset()
+
     # -- the run ---------------------------------------------------------------------------
 
     def run(self, *, seed: int | None = None, duration: float | None = None) -> RunResult:
