@@ -113,12 +113,13 @@ def supervise(domain: int, tmp_path: Path) -> Iterator[Callable[..., tuple]]:
         opened.append((context, node, robot))
         clock = RosClock(node, config)
         adapter = RosAdapter(node, clock, config)
-        if robot is not None:
-            robot.start()
-        adapter.wait_for_robot()
         trace = tmp_path / "trace.jsonl"
         supervisor = Supervisor(load_model(None), adapter, clock=clock,
                                 sinks=[JsonlTrace(trace), DecisionPublisher(adapter)])
+        supervisor.warm_up()  # as vigia supervise --ros does, before the robot waits on it
+        if robot is not None:
+            robot.start()
+        adapter.wait_for_robot()
         result = supervisor.run(duration=duration)
         return result, adapter, read_trace(trace)
 
