@@ -8,7 +8,6 @@ the baseline. docs/bench.md describes the bench and its scenarios.
 """
 
 from vigia.bench.adapter import BenchAdapter
-from vigia.bench.nav2 import Nav2Run, run_nav2
 from vigia.bench.runner import BenchRun, run_scenario
 from vigia.bench.scenario import Scenario, load_scenario, scenario_names
 from vigia.bench.world import BenchWorld
@@ -17,10 +16,8 @@ __all__ = [
     "BenchAdapter",
     "BenchRun",
     "BenchWorld",
-    "Nav2Run",
     "Scenario",
     "load_scenario",
-    "run_nav2",
     "run_scenario",
     "scenario_names",
 ]

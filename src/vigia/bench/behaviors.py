@@ -1,9 +1,21 @@
-"""The seven actions of the paper's Table 2 as bench behaviors, one class each.
+"""The actions the bench's navigation stack carries out, one class each.
+
+Two kinds, both started by name through the adapter:
+
+- the seven actions of the paper's Table 2 (FP, NP, RL, GO, MA, SH, GU), each done through the
+  stack's own interface as it would be on Nav2: FP is the stack navigating with its 1 Hz
+  replanning; NP a new path with the blockage marked in the costmap; GO the controller with its
+  margins cut; MA a BackUp then a Spin; RL AMCL's reinitialization; SH a request for help; GU a
+  cancel of the task;
+- Nav2's own behaviors, as its default tree calls them (``spin``, ``backup``, ``wait``,
+  ``clear-local``, ``clear-global``, ``clear``): what the ``nav2`` baselines run. Their numbers are
+  the tree's (``nav2_bt_navigator/behavior_trees/navigate_to_pose_w_replanning_and_recovery.xml``)
+  and the behavior server's (``nav2_bringup/params/nav2_params.yaml``, ``behavior_server``).
 
 A behavior is made when its action starts and gives the drive command of every simulation step
 until it sets :attr:`Behavior.outcome` (Follow Path never does: it lasts as long as the supervisor
-keeps choosing it). Durations are the bench's, chosen to be near what the actions take on an
-indoor robot and listed in :class:`BehaviorSpec`.
+keeps choosing it). The recovery actions' durations are the bench's, near what they take on an
+indoor robot, listed in :class:`BehaviorSpec`.
 """
 
 from __future__ import annotations
@@ -16,14 +28,12 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from vigia.bench.controller import HEADINGS, MARGIN, PathFollower, free_distance
+from vigia.bench.navigation import STOP, Command
 from vigia.monitors.geometry import wrap_angle
 from vigia.supervisor.telemetry import ActionOutcome
 
 if TYPE_CHECKING:
     from vigia.bench.world import BenchWorld
-
-Command = tuple[float, float]
-STOP: Command = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -31,18 +41,24 @@ class BehaviorSpec:
     """Timing and geometry of the recovery actions."""
 
     #: Go Opening: squeeze past with smaller margins for at most ``go_time`` s; through once
-    #: ``go_pass`` m further along the path.
+    #: ``go_pass`` m further along the path than the robot has been in the last ``go_memory``
+    #: s (so backing off and driving back up to the blockage is no way through).
     go_time: float = 12.0
     go_pass: float = 1.0
     go_speed: float = 0.2
-    #: New Path: thinking time, and the disc marked blocked ahead on the path.
+    go_memory: float = 30.0
+    #: New Path: thinking time; the blockage is marked ``block_ahead`` m ahead of the robot's
+    #: front on the path, as a band ``block_depth`` m deep across the free space there, out to
+    #: the walls or ``block_span`` m each side of the path, whichever is nearer.
     replan_time: float = 2.0
-    block_ahead: float = 0.4
-    block_radius: float = 0.8
+    block_ahead: float = 0.35
+    block_depth: float = 0.3
+    block_span: float = 1.5
     relocalize_time: float = 3.0
     #: Move Away: back off this far, then turn away this much towards the freer side; done
     #: after ``move_away_time`` s whatever it got.
     back_off: float = 0.6
+    back_off_speed: float = 0.2
     turn_away: float = math.radians(90)
     move_away_time: float = 15.0
     #: Send Help: how long until someone comes and clears a hardware fault.
@@ -50,6 +66,24 @@ class BehaviorSpec:
     give_up_time: float = 1.0
     #: Follow Path, lost: how often the robot looks around for landmarks.
     look_period: float = 10.0
+
+
+@dataclass(frozen=True)
+class Nav2Spec:
+    """Nav2's recovery behaviors as its default tree calls them (jazzy): ``Spin
+    spin_dist="1.57"``, ``Wait wait_duration="5.0"``, ``BackUp backup_dist="0.30"
+    backup_speed="0.15"`` (humble's tree had 0.05 m/s; raised in Nav2 PR #4501), each BT node's
+    ``time_allowance`` default 10 s; the behavior server turns at ``max_rotational_vel: 1.0``."""
+
+    spin_dist: float = 1.57
+    wait_duration: float = 5.0
+    backup_dist: float = 0.30
+    backup_speed: float = 0.15
+    time_allowance: float = 10.0
+    max_rotational_vel: float = 1.0
+
+
+NAV2 = Nav2Spec()
 
 
 class Behavior(ABC):
@@ -76,14 +110,111 @@ class Behavior(ABC):
         """The drive command for the next simulation step."""
 
 
+# -- Nav2's behaviors ------------------------------------------------------------------------
+
+
+class Spin(Behavior):
+    """Nav2's Spin: turn ``angle`` radians in place (counter-clockwise when positive)."""
+
+    action = "spin"
+
+    def __init__(self, world: BenchWorld, angle: float = NAV2.spin_dist) -> None:
+        super().__init__(world)
+        self.angle = angle
+        self.turned, self.last = 0.0, float(world.nav.pose[2])
+
+    def command(self) -> Command:
+        heading = float(self.world.nav.pose[2])
+        self.turned += wrap_angle(heading - self.last) * math.copysign(1.0, self.angle)
+        self.last = heading
+        left = abs(self.angle) - self.turned
+        if left <= 0.02:
+            return self.finish(f"spun {self.turned:.2f} rad")
+        if self.elapsed >= NAV2.time_allowance:
+            return self.finish(f"spin timed out after {self.turned:.2f} rad")
+        speed = min(NAV2.max_rotational_vel, self.world.robot_spec.max_turn, max(0.4, 2 * left))
+        return 0.0, math.copysign(speed, self.angle)
+
+
+class BackUp(Behavior):
+    """Nav2's BackUp: drive ``distance`` metres straight back at ``speed``."""
+
+    action = "backup"
+
+    def __init__(self, world: BenchWorld, distance: float = NAV2.backup_dist,
+                 speed: float = NAV2.backup_speed) -> None:
+        super().__init__(world)
+        self.distance, self.speed = distance, speed
+        self.origin = world.nav.pose[:2].copy()
+
+    @property
+    def backed(self) -> float:
+        return math.hypot(*(self.world.nav.pose[:2] - self.origin))
+
+    def command(self) -> Command:
+        if self.backed >= self.distance:
+            return self.finish(f"backed up {self.backed:.2f} m")
+        if self.elapsed >= max(NAV2.time_allowance, 2 * self.distance / self.speed):
+            return self.finish(f"backup timed out after {self.backed:.2f} m")
+        return -self.speed, 0.0
+
+
+class Wait(Behavior):
+    """Nav2's Wait: hold still ``wait_duration`` seconds."""
+
+    action = "wait"
+
+    def command(self) -> Command:
+        if self.elapsed >= NAV2.wait_duration:
+            return self.finish(f"waited {NAV2.wait_duration:g} s")
+        return STOP
+
+
+class ClearCostmap(Behavior):
+    """Nav2's ClearEntireCostmap of the global costmap (``clear-global``), the local one
+    (``clear-local``: the bench's controller reads the latest scan, which a clearing cannot
+    change, so nothing), or both (``clear``, the tree's ``ClearingActions``). Then the path is
+    recomputed, as the tree's next ComputePathToPose does; ALT when there is one (a clearing
+    counts as New Path in the robot model, see :mod:`vigia.bench.navigators`)."""
+
+    action = "clear"
+    clears_global: ClassVar[bool] = True
+
+    def command(self) -> Command:
+        nav = self.world.nav
+        if self.clears_global:
+            nav.costmap.clear()
+        nav.restart()
+        if nav.compute_path(self.world.time):
+            return self.finish("costmap cleared; a path to the goal", "ALT")
+        return self.finish("costmap cleared; still no path to the goal")
+
+
+class ClearGlobalCostmap(ClearCostmap):
+    action = "clear-global"
+
+
+class ClearLocalCostmap(ClearCostmap):
+    action = "clear-local"
+    clears_global = False
+
+
+# -- the robot model's actions ---------------------------------------------------------------
+
+
 class FollowPath(Behavior):
-    """FP: follow the plan to the current goal; close the task on arrival, take the next.
+    """FP: the stack navigates to the current goal with its own replanning (see
+    :mod:`vigia.bench.navigation`); the task closes on arrival and the next is taken.
 
     While its localization has lost track (it knows when its scans stop matching the map), the
     robot turns a full circle in place every ``look_period`` s to find landmarks, as Xavier did.
     """
 
     action = "FP"
+
+    def __init__(self, world: BenchWorld) -> None:
+        super().__init__(world)
+        world.nav.restart()
 
     def command(self) -> Command:
         world, nav = self.world, self.world.nav
@@ -95,10 +226,7 @@ class FollowPath(Behavior):
         if nav.arrived():
             world.end_task("reached" if world.truly_at_goal() else "wrong-place")
             return STOP
-        if nav.route is None and not nav.replan():
-            return STOP
-        assert nav.route is not None
-        return nav.follower.command(nav.pose, nav.route, world.points, world.time)
+        return nav.follow(world.time, world.points)
 
     def _look(self) -> Command | None:
         nav, spec, t = self.world.nav, self.spec, self.world.time
@@ -115,7 +243,8 @@ class FollowPath(Behavior):
 
 
 class GoOpening(Behavior):
-    """GO: squeeze through an opening the controller's margins refuse; BO once past it."""
+    """GO: squeeze on along the path with the controller's margins cut; BO once ``go_pass`` m
+    further along than the robot has been lately (past where it was stopped)."""
 
     action = "GO"
 
@@ -126,43 +255,55 @@ class GoOpening(Behavior):
                              stop_distance=0.05)
         self.squeeze = PathFollower(replace(robot, max_speed=self.spec.go_speed), controller)
         self.squeeze.half_width = robot.radius + 0.01
-        self.start_to_go = world.nav.to_go()
+        nav = world.nav
+        recent = [d for t, d in nav.to_go_history if t >= world.time - self.spec.go_memory]
+        self.best = min([nav.to_go(), *recent])
 
     def command(self) -> Command:
         nav, spec = self.world.nav, self.spec
         if nav.path is None or nav.done:
             return self.finish("no path to go along")
-        gained = self.start_to_go - nav.to_go()
+        gained = self.best - nav.to_go()
         if gained >= spec.go_pass:
-            return self.finish(f"through the opening: {gained:.2f} m further along the path",
-                               "BO")
+            return self.finish(f"through the opening: {gained:.2f} m further along the path "
+                               "than it had been", "BO")
         if self.elapsed >= spec.go_time:
-            return self.finish(f"no way through: {gained:.2f} m gained in {spec.go_time:g} s")
-        return self.squeeze.command(nav.pose, nav.path, self.world.points, self.world.time)
+            return self.finish(f"no way through: {max(gained, 0.0):.2f} m past where it had "
+                               f"been in {spec.go_time:g} s")
+        return self.squeeze.command(nav.pose, nav.path, self.world.points)
 
 
 class NewPath(Behavior):
-    """NP: mark what the robot met as blocked (the stretch of path just ahead, and what the
-    lidar sees near it) and plan around it; ALT if a route exists (else the old plan stays)."""
+    """NP: mark the blockage in the costmap and plan around it; ALT if a route exists.
+
+    The mark is a band across the free space just ahead of the robot's front on the path, out
+    to the walls on either side (so it spans a corridor of any width), as deep as
+    ``block_depth``. A mark that would leave no route at all is not kept (the old plan stays and
+    there is no ALT): NP never seals the only way to the goal for good."""
 
     action = "NP"
 
     def command(self) -> Command:
         if self.elapsed < self.spec.replan_time:
             return STOP
-        nav, spec = self.world.nav, self.spec
-        ahead = self.world.point_ahead(spec.block_ahead + spec.block_radius)
-        nav.planner.mark_blocked(*ahead, spec.block_radius)
-        self.world.mark_seen(spec.block_ahead + 2 * spec.block_radius)
-        if nav.try_replan():
-            return self.finish(f"new route of {nav.to_go():.1f} m around ({ahead[0]:.1f}, "
-                               f"{ahead[1]:.1f})", "ALT")
-        return self.finish(f"no route around ({ahead[0]:.1f}, {ahead[1]:.1f})")
+        world, nav, spec = self.world, self.world.nav, self.spec
+        reach = world.robot_spec.radius + spec.block_ahead
+        where, direction = world.point_ahead(reach)
+        band = nav.costmap.band(where, direction, spec.block_depth, spec.block_span)
+        before = nav.costmap.marks.copy()
+        nav.costmap.mark(band)
+        nav.restart()
+        if nav.try_replan(world.time):
+            return self.finish(f"new route of {nav.to_go():.1f} m around ({where[0]:.1f}, "
+                               f"{where[1]:.1f})", "ALT")
+        nav.costmap.set_marks(before)
+        return self.finish(f"no route around ({where[0]:.1f}, {where[1]:.1f})")
 
 
 class Relocalize(Behavior):
-    """RL: stand still while another method (a global localization) finds the robot; replan if
-    that puts it more than ``REJOIN`` m off its path."""
+    """RL: AMCL's ``reinitialize_global_localization``: stand still while the particles spread
+    over the map converge on the robot; then forget what the lidar marked from the old pose
+    and plan from the new one."""
 
     action = "RL"
 
@@ -176,32 +317,32 @@ class Relocalize(Behavior):
 
 
 class MoveAway(Behavior):
-    """MA: back off, then turn away towards the freer side."""
+    """MA: a BackUp of ``back_off`` m, then a Spin of ``turn_away`` towards the freer side."""
 
     action = "MA"
 
     def __init__(self, world: BenchWorld) -> None:
         super().__init__(world)
-        self.origin = world.nav.pose.copy()
-        self.heading: float | None = None
+        self.backup = BackUp(world, self.spec.back_off, self.spec.back_off_speed)
+        self.spin: Spin | None = None
 
     def command(self) -> Command:
         world, spec = self.world, self.spec
-        pose = world.nav.pose
-        backed = math.hypot(*(pose[:2] - self.origin[:2]))
-        if self.heading is None:
-            if backed < spec.back_off and self.elapsed < 2 * spec.back_off / 0.2:
-                return -0.2, 0.0
+        if self.elapsed > spec.move_away_time:
+            return self.finish(f"move away timed out after backing off {self.backup.backed:.2f} m")
+        if self.spin is None:
+            command = self.backup.command()
+            if self.backup.outcome is None:
+                return command
             room = free_distance(world.points, HEADINGS, world.robot_spec.radius + MARGIN,
                                  world.robot_spec.lidar_range)
             left, right = room[HEADINGS > 0].mean(), room[HEADINGS < 0].mean()
-            self.heading = pose[2] + math.copysign(spec.turn_away, left - right)
-        error = wrap_angle(self.heading - pose[2])
-        if abs(error) < 0.05 or self.elapsed > spec.move_away_time:
-            return self.finish(f"backed off {backed:.2f} m and turned "
-                               f"{'left' if self.heading > pose[2] else 'right'}")
-        turn = world.robot_spec.max_turn
-        return 0.0, float(np.clip(2.0 * error, -turn, turn))
+            self.spin = Spin(world, math.copysign(spec.turn_away, left - right))
+        command = self.spin.command()
+        if self.spin.outcome is None:
+            return command
+        return self.finish(f"backed off {self.backup.backed:.2f} m and turned "
+                           f"{'left' if self.spin.angle > 0 else 'right'}")
 
 
 class SendHelp(Behavior):
@@ -214,14 +355,13 @@ class SendHelp(Behavior):
         if self.elapsed < self.spec.help_delay:
             return STOP
         repaired = self.world.repair()
-        self.world.nav.localizer.relocalize(self.world.sim.pose)
-        self.world.nav.replan()
+        self.world.relocalize()
         return self.finish(f"help came after {self.spec.help_delay:g} s"
                            + (f" and repaired {repaired}" if repaired else ", nothing to repair"))
 
 
 class GiveUp(Behavior):
-    """GU: abandon the current task and take the next one."""
+    """GU: cancel the current task and take the next one."""
 
     action = "GU"
 
@@ -236,7 +376,15 @@ class GiveUp(Behavior):
         return self.finish(f"gave up the task to {place!r}")
 
 
-BEHAVIORS: dict[str, type[Behavior]] = {
+#: The robot model's actions (Table 2 of the paper).
+MODEL_ACTIONS: dict[str, type[Behavior]] = {
     cls.action: cls
     for cls in (FollowPath, NewPath, Relocalize, GoOpening, MoveAway, SendHelp, GiveUp)
 }
+#: Nav2's behaviors as its default tree calls them (what the nav2 baselines run).
+STACK_BEHAVIORS: dict[str, type[Behavior]] = {
+    cls.action: cls
+    for cls in (Spin, BackUp, Wait, ClearCostmap, ClearGlobalCostmap, ClearLocalCostmap)
+}
+#: Every action the bench's stack can be started with, by name.
+BEHAVIORS: dict[str, type[Behavior]] = {**MODEL_ACTIONS, **STACK_BEHAVIORS}

@@ -3,10 +3,10 @@
 Like Nav2's controller server with its collision monitor: it follows a lookahead point on the
 path; among the headings it could take it picks the one nearest that point with room ahead (a
 vector-field-histogram choice); the forward speed falls with the room left straight ahead and is
-zero inside ``stop_distance``. When it has not got anywhere for ``stall_time`` seconds (stopped
-at an obstacle, or dithering in a trap), it *hunts*: it turns back the way it came along the
-path, drives ``hunt_distance`` and tries again, so a blocked corridor makes it wander to and fro
-in front of the blockage. An obstacle the lidar cannot see it drives into.
+zero inside ``stop_distance``. It does nothing clever when it gets nowhere: it stands before what
+blocks it (the stack's progress checker then reports the failure), and an obstacle the lidar
+cannot see it drives into. (Until issue 10 it *hunted*, driving 0.8 m back and trying again: more
+than the progress checker's 0.5 m, so a navigator reading the checker never saw a failure.)
 """
 
 from __future__ import annotations
@@ -61,20 +61,6 @@ class ControllerSpec:
     turn_gain: float = 2.0
     #: Above this bearing to the lookahead point the robot turns in place.
     turn_in_place: float = math.radians(60)
-    goal_tolerance: float = 0.25
-    #: It hunts once it has stayed within ``stall_radius`` m for ``stall_time`` s.
-    stall_radius: float = 0.15
-    stall_time: float = 3.0
-    hunt_distance: float = 0.8
-    hunt_speed: float = 0.3
-    hunt_time: float = 8.0
-
-
-@dataclass
-class _Hunt:
-    heading: float
-    start: np.ndarray
-    until: float
 
 
 class PathFollower:
@@ -84,14 +70,10 @@ class PathFollower:
         self.robot, self.spec = robot, spec
         self.half_width = robot.radius + MARGIN
         self._index = 0
-        self._hunt: _Hunt | None = None
-        self._anchor: tuple[float, float, float] | None = None
 
     def reset(self) -> None:
-        """Forget the progress along the path and any hunt (a new path, a recovery)."""
+        """Forget the progress along the path (a new path, a recovery)."""
         self._index = 0
-        self._hunt = None
-        self._anchor = None
 
     def lookahead_point(self, pose: np.ndarray, path: np.ndarray) -> np.ndarray:
         """The first path point ``lookahead`` beyond the nearest one (searching forwards only)."""
@@ -102,15 +84,10 @@ class PathFollower:
         beyond = np.flatnonzero(ahead >= self.spec.lookahead)
         return path[near + int(beyond[0])] if beyond.size else path[-1]
 
-    def command(self, pose: np.ndarray, path: np.ndarray, points: np.ndarray, t: float
+    def command(self, pose: np.ndarray, path: np.ndarray, points: np.ndarray
                 ) -> tuple[float, float]:
-        """The command at time ``t`` for the robot at ``pose`` with lidar hits ``points``."""
+        """The command for the robot at ``pose`` with lidar hits ``points``."""
         spec, robot = self.spec, self.robot
-        if self._hunt is not None:
-            hunt = self._hunt
-            if t < hunt.until and math.hypot(*(pose[:2] - hunt.start[:2])) < spec.hunt_distance:
-                return self._drive(wrap_angle(hunt.heading - pose[2]), spec.hunt_speed, points)
-            self._hunt = None
         target = self.lookahead_point(pose, path)
         to_goal = math.hypot(*(path[-1] - pose[:2]))
         bearing = wrap_angle(math.atan2(target[1] - pose[1], target[0] - pose[0]) - pose[2])
@@ -121,28 +98,7 @@ class PathFollower:
         open_ = np.flatnonzero(room >= wanted)
         heading = float(HEADINGS[open_[np.argmin(np.abs(HEADINGS[open_] - bearing))]]
                         if open_.size else HEADINGS[np.argmax(room)])
-        if self._stalled(pose, t):
-            back = self._behind(pose, path, spec.hunt_distance + 0.2)
-            self._hunt = _Hunt(math.atan2(back[1] - pose[1], back[0] - pose[0]), pose.copy(),
-                               t + spec.hunt_time)
         return self._drive(heading, min(robot.max_speed, max(0.6 * to_goal, 0.05)), points)
-
-    def _behind(self, pose: np.ndarray, path: np.ndarray, distance: float) -> np.ndarray:
-        """The path point ``distance`` back along the path from the nearest one (the way the
-        robot came, known to be free); the path's start when it is nearer."""
-        steps = np.hypot(*np.diff(path[:self._index + 1], axis=0).T)[::-1]
-        back = np.flatnonzero(np.cumsum(steps) >= distance)
-        return path[self._index - int(back[0]) - 1] if back.size else path[0]
-
-    def _stalled(self, pose: np.ndarray, t: float) -> bool:
-        """Whether the robot has stayed within ``stall_radius`` for ``stall_time`` s."""
-        if self._anchor is None or math.hypot(*(pose[:2] - self._anchor[1:])) > \
-                self.spec.stall_radius:
-            self._anchor = (t, float(pose[0]), float(pose[1]))
-        if t - self._anchor[0] < self.spec.stall_time:
-            return False
-        self._anchor = None
-        return True
 
     def _ahead(self, points: np.ndarray) -> float:
         return float(free_distance(points, np.zeros(1), self.half_width,

@@ -1,20 +1,55 @@
-"""The robot's navigation software on the bench: tasks, plan, localization, controller.
+"""The robot's navigation stack on the bench, after Nav2: costmap, planner, controller, checkers.
 
 It knows only what a real stack knows: the floor map, its pose *estimate*, the lidar scan. It never
-reads the true pose; the bench's scoring does.
+reads the true pose; the bench's scoring does. Following a path (FP) is Nav2's
+``navigate_to_pose_w_replanning_and_recovery.xml`` without its recovery subtree:
+
+- the global costmap (:mod:`vigia.bench.costmap`) folds in the scan at its ``update_frequency``;
+- the path is recomputed at 1 Hz while following (``<RateController hz="1.0">`` around
+  ``ComputePathToPose``); while no path can be computed the controller has none to follow and
+  the robot stands;
+- the controller follows the path, with Nav2's progress checker
+  (``controller_server.progress_checker``: ``SimpleProgressChecker``,
+  ``required_movement_radius: 0.5``, ``movement_time_allowance: 10.0``; it is vigia's EPS
+  monitor, :class:`vigia.monitors.eps.ProgressMonitor`, with those defaults) and goal checker
+  (``general_goal_checker``: ``SimpleGoalChecker``, ``xy_goal_tolerance: 0.25``; the bench's
+  goals have no heading, so ``yaw_goal_tolerance`` does not apply).
+
+Failures are typed (:class:`Failure`) with the error names of Nav2's actions
+(``nav2_msgs/action/ComputePathToPose.action``: ``NO_VALID_PATH``, ``START_OCCUPIED``,
+``GOAL_OCCUPIED``; ``FollowPath.action``: ``FAILED_TO_MAKE_PROGRESS``). They are what a navigator
+that reads Nav2's error codes (the ``nav2`` baseline's tree) reacts to; vigia's supervisor reads
+its monitors instead.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from vigia.bench.controller import PathFollower
+from vigia.bench.costmap import Costmap, CostmapSpec
 from vigia.bench.localization import Localizer
-from vigia.bench.planner import GridPlanner
+from vigia.monitors.eps import ProgressMonitor
 from vigia.monitors.geometry import distance_along
+from vigia.supervisor.telemetry import Telemetry
+
+Command = tuple[float, float]
+STOP: Command = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class StackSpec:
+    """The stack's rates and checkers; each default is Nav2's (see the module's docstring)."""
+
+    replan_frequency: float = 1.0
+    required_movement_radius: float = 0.5
+    movement_time_allowance: float = 10.0
+    xy_goal_tolerance: float = 0.25
+    costmap: CostmapSpec = field(default_factory=CostmapSpec)
 
 
 @dataclass(frozen=True)
@@ -27,12 +62,23 @@ class GoalResult:
     t: float
 
 
-class Navigation:
-    """Tasks in order, the plan to the current one, the estimate, the reactive controller."""
+@dataclass(frozen=True)
+class Failure:
+    """A typed failure of the stack: which server (``planner``, ``controller``), Nav2's error
+    name, when, and what happened."""
 
-    def __init__(self, goals: list[tuple[str, tuple[float, float]]], planner: GridPlanner,
-                 follower: PathFollower, localizer: Localizer) -> None:
-        self.goals, self.planner = goals, planner
+    server: str
+    code: str
+    t: float
+    message: str
+
+
+class Navigation:
+    """Tasks in order, the costmap and plan to the current one, the estimate, the controller."""
+
+    def __init__(self, goals: list[tuple[str, tuple[float, float]]], costmap: Costmap,
+                 follower: PathFollower, localizer: Localizer, spec: StackSpec) -> None:
+        self.goals, self.costmap, self.spec = goals, costmap, spec
         self.follower, self.localizer = follower, localizer
         self.index = 0
         #: The plan the stack publishes, and the route its controller follows: the same but
@@ -40,6 +86,17 @@ class Navigation:
         self.path: np.ndarray | None = None
         self.route: np.ndarray | None = None
         self.results: list[GoalResult] = []
+        #: Every typed failure of the run, in order; :meth:`take_failures` hands out the new ones.
+        self.failures: list[Failure] = []
+        self._reported = 0
+        self.progress = ProgressMonitor(radius=spec.required_movement_radius,
+                                        time_allowance=spec.movement_time_allowance,
+                                        goal_tolerance=spec.xy_goal_tolerance)
+        self._next_plan = -math.inf
+        self._next_update = -math.inf
+        #: Distance left along the plan over the last seconds, ``(t, to_go)`` (Go Opening
+        #: measures its gain against the best of them).
+        self.to_go_history: deque[tuple[float, float]] = deque()
         #: Looking around for landmarks (radians turned so far), and when it last did.
         self.looking: float | None = None
         self.looked_at = -math.inf
@@ -56,21 +113,90 @@ class Navigation:
     def pose(self) -> np.ndarray:
         return self.localizer.estimate
 
-    def replan(self) -> bool:
-        """Plan from the estimate to the current goal; False (and no plan) when there is none."""
-        goal = self.goal
-        self.path = None if goal is None else self.planner.plan(tuple(self.pose[:2]), goal)
-        self.route = self.path
-        self.follower.reset()
-        return self.path is not None
+    # -- the costmap ------------------------------------------------------------------------
 
-    def try_replan(self) -> bool:
-        """:meth:`replan`, but the old plan (and route) stays when there is no new one."""
+    def sense(self, t: float, points: np.ndarray) -> None:
+        """Fold the scan (hits ``(N, 2)`` in the robot frame) into the global costmap, at the
+        costmap's update frequency; placed from the estimate, as the stack believes it is."""
+        if t < self._next_update - 1e-9:
+            return
+        self._next_update = t + 1.0 / self.spec.costmap.update_frequency
+        self.costmap.observe(self.pose, self.to_map(points))
+
+    def to_map(self, points: np.ndarray) -> np.ndarray:
+        """Points ``(N, 2)`` in the robot frame, in the map frame by the estimate."""
+        pose = self.pose
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        return np.column_stack((pose[0] + c * points[:, 0] - s * points[:, 1],
+                                pose[1] + s * points[:, 0] + c * points[:, 1]))
+
+    # -- the planner ------------------------------------------------------------------------
+
+    def compute_path(self, t: float) -> bool:
+        """ComputePathToPose from the estimate to the current goal: the new plan and True, or
+        no plan, a typed failure and False."""
+        goal = self.goal
+        stale = self.route_is_stale()
+        path, error = (None, "") if goal is None else self.costmap.plan(tuple(self.pose[:2]),
+                                                                         goal)
+        self.path = path
+        if not stale:  # a controller on a stale route keeps it until restarted (a fault)
+            self.route = path
+            self.follower.reset()
+        if goal is None:
+            return False
+        if path is None:
+            self._fail("planner", error, t, f"no path from ({self.pose[0]:.1f}, "
+                       f"{self.pose[1]:.1f}) to ({goal[0]:.1f}, {goal[1]:.1f})")
+            return False
+        return True
+
+    def try_replan(self, t: float) -> bool:
+        """:meth:`compute_path`, but the old plan (and route) stays when there is no new one."""
         old = self.path, self.route
-        if self.replan():
+        if self.compute_path(t):
             return True
         self.path, self.route = old
         return False
+
+    # -- the controller ---------------------------------------------------------------------
+
+    def follow(self, t: float, points: np.ndarray) -> Command:
+        """One control step of following the plan: recompute it at ``replan_frequency``; with
+        no plan, stand."""
+        if t >= self._next_plan - 1e-9:
+            self._next_plan = t + 1.0 / self.spec.replan_frequency
+            self.compute_path(t)
+        if self.route is None:
+            return STOP
+        self.to_go_history.append((t, self.to_go()))
+        while self.to_go_history and self.to_go_history[0][0] < t - 30.0:
+            self.to_go_history.popleft()
+        return self.follower.command(self.pose, self.route, points)
+
+    def check_progress(self, sample: Telemetry) -> None:
+        """The controller server's progress check on this step's sample (while following); a
+        failure is recorded and the checker starts over, as a new FollowPath would."""
+        if self.progress.check(sample) is not None:
+            spec = self.spec
+            self._fail("controller", "FAILED_TO_MAKE_PROGRESS", sample.t,
+                       f"moved less than {spec.required_movement_radius:g} m in "
+                       f"{spec.movement_time_allowance:g} s")
+            self.progress.reset()
+
+    def route_is_stale(self) -> bool:
+        """Whether the controller follows a route other than the published plan (a fault)."""
+        return self.route is not None and self.route is not self.path
+
+    def restart(self) -> None:
+        """A new FollowPath: fresh progress checker and controller, on the published plan
+        (after a recovery)."""
+        self.route = self.path
+        self.progress.reset()
+        self.follower.reset()
+        self._next_plan = -math.inf
+
+    # -- queries ----------------------------------------------------------------------------
 
     def off_path(self) -> float:
         """How far the estimate is from the plan (infinite without one)."""
@@ -87,13 +213,28 @@ class Navigation:
                                                         goal[1] - self.pose[1])
 
     def arrived(self) -> bool:
+        """Nav2's goal checker: the estimate within ``xy_goal_tolerance`` of the goal."""
         goal = self.goal
         return goal is not None and math.hypot(goal[0] - self.pose[0], goal[1] - self.pose[1]) \
-            <= self.follower.spec.goal_tolerance
+            <= self.spec.xy_goal_tolerance
+
+    def take_failures(self) -> list[Failure]:
+        """The failures since the last call."""
+        new = self.failures[self._reported:]
+        self._reported = len(self.failures)
+        return new
+
+    def _fail(self, server: str, code: str, t: float, message: str) -> None:
+        self.failures.append(Failure(server, code, t, message))
+
+    # -- tasks ------------------------------------------------------------------------------
 
     def end_task(self, ended: str, t: float) -> None:
-        """Close the current task as ``ended`` and take the next one (with a fresh map)."""
+        """Close the current task as ``ended`` and take the next one (with a fresh costmap)."""
         self.results.append(GoalResult(self.goals[self.index][0], ended, t))
         self.index += 1
-        self.planner.clear_marks()
-        self.replan()
+        self.costmap.clear()
+        self.to_go_history.clear()
+        self.restart()
+        self.compute_path(t)
+

@@ -12,11 +12,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vigia.bench.behaviors import BEHAVIORS, STOP, Behavior
+from vigia.bench.behaviors import BEHAVIORS, Behavior
 from vigia.bench.controller import PathFollower, scan_points
-from vigia.bench.localization import Localizer, compose
-from vigia.bench.navigation import Navigation
-from vigia.bench.planner import GridPlanner
+from vigia.bench.costmap import Costmap
+from vigia.bench.localization import Localizer
+from vigia.bench.navigation import STOP, Navigation, StackSpec
 from vigia.bench.scenario import Fault, Scenario
 from vigia.bench.simulation import Simulation
 from vigia.errors import UnknownNameError
@@ -26,8 +26,6 @@ from vigia.supervisor.telemetry import Telemetry
 REACHED = 0.5
 #: The robot is put down at its start place within this error (m, rad), different per seed.
 START_NOISE = (0.1, 0.08)
-#: Farther than this from its path (after a relocalization) the robot plans anew.
-REJOIN = 1.0
 #: The base's bumper reflex, whatever the navigation commands: on contact while driving forward
 #: it holds the robot still for ``BUMPER_HOLD`` s (a safety stop), then backs off at
 #: ``BACK_OFF_SPEED`` for ``BACK_OFF_TIME`` s and hands control back.
@@ -56,15 +54,17 @@ class BenchWorld:
             [START_NOISE[0], START_NOISE[0], START_NOISE[1]])
         self.sim = Simulation(floor, list(scenario.obstacles), scenario.robot, tuple(start),
                               step_time=scenario.step_time, rng=rng)
-        planner = GridPlanner(floor, radius=scenario.robot.radius + 0.05)
+        stack = StackSpec()
         goals = [(name, floor.place(name)) for name in scenario.goals]
-        self.nav = Navigation(goals, planner, PathFollower(scenario.robot, scenario.controller),
-                              Localizer(scenario.localization, start, rng))
-        self.nav.replan()
+        self.nav = Navigation(goals, Costmap(floor, stack.costmap, scenario.robot.radius),
+                              PathFollower(scenario.robot, scenario.controller),
+                              Localizer(scenario.localization, start, rng), stack)
+        self.points = scan_points(*self.sim.scan(), scenario.robot.lidar_range)
+        self.nav.sense(0.0, self.points)
+        self.nav.compute_path(0.0)
         self.motor = 1.0
         self._pending: list[Fault] = sorted(scenario.faults, key=lambda f: f.at)
         self.behavior: Behavior | None = None
-        self.points = scan_points(*self.sim.scan(), scenario.robot.lidar_range)
         self.samples: list[Telemetry] = []
         self.log = RunLog()
         self._bumped_at = -math.inf
@@ -128,10 +128,14 @@ class BenchWorld:
         after = self.sim.pose
         self.nav.localizer.update(before, after, self.scenario.step_time)
         self.points = scan_points(*self.sim.scan(), self.robot_spec.lidar_range)
+        self.nav.sense(self.time, self.points)
         est = self.nav.pose
         mv, mw = self.sim.velocity
-        self.samples.append(Telemetry(self.time, float(est[0]), float(est[1]), float(est[2]),
-                                      mv, mw, v, w, self.nav.path, self.nav.goal))
+        sample = Telemetry(self.time, float(est[0]), float(est[1]), float(est[2]),
+                           mv, mw, v, w, self.nav.path, self.nav.goal)
+        self.samples.append(sample)
+        if behavior is not None and behavior.action == "FP" and behavior.outcome is None:
+            self.nav.check_progress(sample)
         self.log.t.append(self.time)
         self.log.truth.append(after)
         self.log.estimate.append(est.copy())
@@ -150,8 +154,8 @@ class BenchWorld:
                 x, y = self.scenario.floor.place(fault.place)
                 self.sim.teleport((x, y, math.radians(fault.heading)))
             elif fault.kind == "wrong-way":  # follow a stale route back to the start
-                self.nav.route = self.nav.planner.plan(tuple(self.nav.pose[:2]),
-                                                       self.scenario.start[:2])
+                self.nav.route, _ = self.nav.costmap.plan(tuple(self.nav.pose[:2]),
+                                                          self.scenario.start[:2])
                 self.nav.follower.reset()
             else:  # "heading": the localization turns its estimate
                 self.nav.localizer.displace(np.array([0.0, 0.0, math.radians(fault.heading)]))
@@ -176,34 +180,29 @@ class BenchWorld:
         return "the motor"
 
     def relocalize(self) -> None:
-        """Reset the estimate near the truth; replan when that puts the robot off its path."""
+        """Reset the estimate near the truth (AMCL reinitialized, or a person's initial pose);
+        what the lidar marked from the old pose is forgotten, and the stack plans anew."""
         self.nav.localizer.relocalize(self.sim.pose)
-        self.nav.follower.reset()
-        if self.nav.off_path() > REJOIN:
-            self.nav.replan()
-
-    def mark_seen(self, reach: float) -> None:
-        """Mark what the lidar sees within ``reach`` m into the planner's map (as the nav stack
-        believes it: placed from the estimate), inflated by the robot radius."""
-        points = self.points[np.hypot(*self.points.T) <= reach]
-        if len(points):
-            beyond = points * (1.0 + 0.05 / np.hypot(*points.T))[:, None]  # into the obstacle
-            seen = np.array([compose(self.nav.pose, np.array([x, y, 0.0]))[:2]
-                             for x, y in beyond])
-            self.nav.planner.mark_points(seen, self.robot_spec.radius)
+        self.nav.costmap.clear_obstacles()
+        self.nav.sense(self.time, self.points)
+        self.nav.restart()
+        self.nav.compute_path(self.time)
 
     def localization_error(self) -> tuple[float, float]:
         return self.nav.localizer.error(self.sim.pose)
 
-    def point_ahead(self, distance: float) -> tuple[float, float]:
-        """The point ``distance`` metres ahead on the plan from the robot (its heading without)."""
+    def point_ahead(self, distance: float) -> tuple[tuple[float, float], float]:
+        """The point ``distance`` metres ahead on the plan from the robot, and the plan's
+        heading there (straight ahead without a plan)."""
         pose, path = self.nav.pose, self.nav.path
         if path is None or len(path) < 2:
-            return (pose[0] + distance * math.cos(pose[2]), pose[1] + distance * math.sin(pose[2]))
+            return ((pose[0] + distance * math.cos(pose[2]),
+                     pose[1] + distance * math.sin(pose[2])), float(pose[2]))
         near = int(np.argmin(np.hypot(*(path - pose[:2]).T)))
         steps = np.hypot(*np.diff(path[near:], axis=0).T)
         along = np.concatenate(([0.0], np.cumsum(steps)))
-        i = int(np.searchsorted(along, distance))
-        if i >= len(along):
-            return float(path[-1, 0]), float(path[-1, 1])
-        return float(path[near + i, 0]), float(path[near + i, 1])
+        i = min(int(np.searchsorted(along, distance)), len(along) - 1)
+        j = min(near + i, len(path) - 1)
+        a, b = path[max(j - 2, 0)], path[min(j + 2, len(path) - 1)]
+        heading = math.atan2(b[1] - a[1], b[0] - a[0]) if np.any(a != b) else float(pose[2])
+        return (float(path[j, 0]), float(path[j, 1])), heading

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -27,8 +27,10 @@ class MotionProgressMonitor(Monitor):
     progress radius: less commanded travel than that is too little to judge) and ``min_speed``
     0.05 m/s (below it the robot is stopped: EPS's case). The distance to go is measured along
     the plan, or straight to the goal when there is no plan; with neither, EPM cannot judge and
-    its window restarts, as it does on a new goal. A replanned, longer path to the same goal
-    counts as negative progress.
+    its window restarts, as it does on a new goal. Progress is summed step by step, each step
+    measured along the plan of its later sample from the earlier sample's position: a stack that
+    replans a longer way round (Nav2 does at 1 Hz) is not losing ground, while a robot moving
+    away from its goal along the published plan is.
     """
 
     kind = "EPM"
@@ -41,19 +43,26 @@ class MotionProgressMonitor(Monitor):
     min_speed: float = parameter(0.05)
 
     def _reset(self) -> None:
-        #: (t, distance to go, commanded forward speed, measured speed) per sample.
+        #: (t, progress so far, commanded forward speed, measured speed) per sample.
         self._trail: deque[tuple[float, float, float, float]] = deque()
         self._goal: tuple[float, float] | None = None
+        self._last: Telemetry | None = None
 
     def _check(self, s: Telemetry) -> Symptom | None:
         to_go = distance_to_go(s)
+        last, self._last = self._last, s
         if s.goal != self._goal:  # a new task: progress towards the old goal says nothing
             self._goal = s.goal
             self._trail.clear()
         if to_go is None:
             self._trail.clear()
             return None
-        self._trail.append((s.t, to_go, max(s.v_cmd, 0.0), abs(s.v)))
+        if self._trail and last is not None:
+            before = distance_to_go(replace(s, x=last.x, y=last.y))
+            done = self._trail[-1][1] + (0.0 if before is None else before - to_go)
+        else:
+            done = 0.0
+        self._trail.append((s.t, done, max(s.v_cmd, 0.0), abs(s.v)))
         while len(self._trail) > 2 and s.t - self._trail[1][0] >= self.window - TIME_RESOLUTION:
             self._trail.popleft()
         span = s.t - self._trail[0][0]
@@ -63,7 +72,7 @@ class MotionProgressMonitor(Monitor):
         dts = np.diff(trail[:, 0])
         expected = float(dts @ trail[:-1, 2])
         mean_speed = float(dts @ trail[:-1, 3]) / span
-        progress = self._trail[0][1] - to_go
+        progress = done - self._trail[0][1]
         if (expected < self.min_expected or mean_speed < self.min_speed
                 or progress >= self.ratio * expected):
             return None
