@@ -35,7 +35,7 @@ from vigia.bench.costmap import Costmap, CostmapSpec
 from vigia.bench.localization import Localizer
 from vigia.monitors.eps import ProgressMonitor
 from vigia.monitors.geometry import distance_along
-from vigia.supervisor.telemetry import Telemetry
+from vigia.core.telemetry import Telemetry
 
 Command = tuple[float, float]
 STOP: Command = (0.0, 0.0)

@@ -19,8 +19,8 @@ from vigia.bench.localization import Localizer
 from vigia.bench.navigation import STOP, Navigation, StackSpec
 from vigia.bench.scenario import Fault, Scenario
 from vigia.bench.simulation import Simulation
+from vigia.core.telemetry import Telemetry
 from vigia.errors import UnknownNameError
-from vigia.supervisor.telemetry import Telemetry
 
 #: How near the true goal the robot must be for a task to count as reached.
 REACHED = 0.5
