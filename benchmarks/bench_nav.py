@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_nav.py [--seeds 20] [--jobs 2] [--doc docs/bench.md]
 
 Each scenario runs with seeds 0..N-1 under vigia (the embedded model, MLS, the scenario's
-monitors) and under the Nav2-style baseline (vigia.bench.nav2) on the same bench and seeds. The
+monitors) and under Nav2's default tree (navigator nav2) on the same bench and seeds. The
 table gives the success rate (every task truly reached), the mean time to goal of the successful
 runs (simulated seconds), how often vigia's run ended as the scenario expects (``[expect]``) and
 the most common sequence of recoveries. It is printed and written into ``--doc`` between the
@@ -21,7 +21,6 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from vigia.bench.nav2 import run_nav2
 from vigia.bench.runner import run_scenario
 from vigia.bench.scenario import load_scenario, scenario_names
 from vigia.model.robot import robot_model
@@ -34,12 +33,9 @@ def one(task: tuple[str, str, int]) -> tuple[str, str, int, bool, float, str, bo
     navigator, name, seed = task
     scenario = load_scenario(name)
     start = time.process_time()
-    if navigator == "vigia":
-        run = run_scenario(scenario, robot_model(), seed=seed)
-        recoveries, expected = run.recoveries, _as_expected(scenario, run.ending, run.recoveries)
-    else:
-        nav2 = run_nav2(scenario, seed=seed)
-        run, recoveries, expected = nav2, nav2.recoveries, False
+    run = run_scenario(scenario, robot_model(), seed=seed, navigator=navigator)
+    recoveries = run.recoveries
+    expected = navigator == "vigia" and _as_expected(scenario, run.ending, recoveries)
     return (navigator, name, seed, run.reached_goal, run.duration, " ".join(recoveries) or "-",
             expected, time.process_time() - start)
 

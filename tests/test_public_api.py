@@ -27,8 +27,8 @@ SURFACE = {
         "first_best", "make_decisor", "policy_votes", "qmdp", "solved_decisor",
     ],
     "vigia.bench": [
-        "BenchAdapter", "BenchRun", "BenchWorld", "Nav2Run", "Scenario", "load_scenario",
-        "run_nav2", "run_scenario", "scenario_names",
+        "BenchAdapter", "BenchRun", "BenchWorld", "NAVIGATORS", "Scenario", "load_scenario",
+        "make_navigator", "run_scenario", "scenario_names",
     ],
     "vigia.plots": ["PALETTE", "new_figure", "save_figure"],
 }

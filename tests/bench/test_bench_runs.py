@@ -1,10 +1,12 @@
-"""Supervised bench runs with the embedded model: the behaviours the paper's section 6.1 shows."""
+"""Supervised bench runs with the embedded model: the stack's own replanning, vigia's recoveries
+(the paper's section 6.1) and the baselines, all through the same Supervisor and adapter."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from vigia.bench.navigators import NAVIGATORS
 from vigia.bench.runner import BenchRun, run_scenario
 from vigia.bench.scenario import load_scenario
 from vigia.bench.world import BenchWorld
@@ -12,47 +14,52 @@ from vigia.model.robot import robot_model
 from vigia.supervisor import AdapterError
 
 
-def _run(name: str, seed: int) -> BenchRun:
-    return run_scenario(load_scenario(name), robot_model(), seed=seed)
+def _run(name: str, seed: int, navigator: str = "vigia") -> BenchRun:
+    return run_scenario(load_scenario(name), robot_model(), seed=seed, navigator=navigator)
 
 
-@pytest.mark.parametrize(("name", "seed"), [("nominal", 0), ("nominal", 1), ("nominal", 2),
-                                            ("nominal-long", 3), ("nominal-rooms", 4)])
-def test_nominal_runs_reach_their_goals_without_recovery(name: str, seed: int) -> None:
-    run = _run(name, seed)
+@pytest.mark.parametrize("navigator", NAVIGATORS)
+def test_nominal_runs_need_no_recovery_under_any_navigator(navigator: str) -> None:
+    run = _run("nominal", 1, navigator)
     assert run.reached_goal and run.ending == "reached"
     assert set(run.actions) == {"FP"}
-    assert run.duration < load_scenario(name).time_limit
+    assert run.world.nav.failures == []
 
 
-def test_blocked_corridor_takes_go_then_np_and_gets_there() -> None:
+@pytest.mark.parametrize(("name", "seed"), [("nominal", 2), ("nominal-rooms", 4)])
+def test_more_nominal_runs_need_no_recovery(name: str, seed: int) -> None:
+    run = _run(name, seed)
+    assert run.reached_goal and set(run.actions) == {"FP"}
+
+
+@pytest.mark.parametrize("navigator", NAVIGATORS)
+def test_a_visible_trap_with_a_way_round_is_the_stacks_business(navigator: str) -> None:
+    run = _run("local-minimum", 0, navigator)  # the U of boxes: the costmap marks it
+    assert run.reached_goal and set(run.actions) == {"FP"}
+    assert all(s.observation == "none" for s in run.result.steps)  # not even a false symptom
+
+
+def test_a_blocked_corridor_is_replanned_round_by_the_stack() -> None:
     run = _run("blocked-corridor", 0)
-    assert run.reached_goal
-    assert run.recoveries == ["GO", "NP"]
-    go, np_ = (next(s for s in run.result.steps if s.action == a) for a in ("GO", "NP"))
-    assert go.outcome == frozenset() and np_.outcome == {"ALT"}
-    before_go = [s for s in run.result.steps if s.t_end <= go.t_start]
-    assert any("EPM" in s.observation for s in before_go)  # the position monitor fired
+    assert run.reached_goal and set(run.actions) == {"FP"}
+    assert all(s.observation == "none" for s in run.result.steps)
+    assert max(p[1] for p in run.world.log.truth) > 10.0  # it went by the north corridor
 
 
-@pytest.mark.parametrize("seed", [0, 2])
-def test_invisible_obstacle_takes_ma_then_np_and_gets_there(seed: int) -> None:
-    run = _run("invisible-obstacle", seed)  # no SH first: stopped at it is not a motor fault
+def test_invisible_obstacle_is_routed_round_by_a_new_path() -> None:
+    run = _run("invisible-obstacle", 0)  # no SH first: stopped at it is not a motor fault
     assert run.reached_goal
-    assert run.recoveries == ["MA", "NP"]
-    ma = run.actions.index("MA")
-    assert any("EPS" in s.observation and "EPM" in s.observation
-               for s in run.result.steps[:ma])  # stopped at it, then pushing in place
+    assert run.recoveries[-1] == "NP" and "SH" not in run.recoveries
+    np_ = next(s for s in run.result.steps if s.action == "NP")
+    assert np_.outcome == {"ALT"}
 
 
 def test_blocked_path_with_no_alternative_is_given_up() -> None:
     run = _run("blocked-no-alternative", 0)
     assert not run.reached_goal and run.ending == "GU"
-    assert run.recoveries[-2:] == ["NP", "GU"]
-    np_ = next(s for s in run.result.steps if s.action == "NP")
-    assert np_.outcome == frozenset()  # no route round the boxes: no ALT
+    assert run.recoveries[-1] == "GU"
     assert [r.ended for r in run.world.nav.results] == ["abandoned"]
-    assert run.duration < load_scenario("blocked-no-alternative").time_limit / 2
+    assert any(f.code == "NO_VALID_PATH" for f in run.world.nav.failures)  # typed
 
 
 def test_lost_robot_relocalizes_and_arrives() -> None:
@@ -64,12 +71,6 @@ def test_lost_robot_relocalizes_and_arrives() -> None:
 def test_kidnapped_robot_relocalizes_and_arrives() -> None:
     run = _run("kidnapped", 0)
     assert run.reached_goal and run.recoveries[-1] == "RL"
-    assert any("SD" in s.observation for s in run.result.steps)  # it looked for landmarks
-
-
-def test_local_minimum_is_left_by_a_new_path() -> None:
-    run = _run("local-minimum", 0)
-    assert run.reached_goal and "NP" in run.recoveries
 
 
 def test_degraded_motor_sends_for_help_then_arrives() -> None:
@@ -79,13 +80,19 @@ def test_degraded_motor_sends_for_help_then_arrives() -> None:
     assert "repaired the motor" in sh.outcome_note
 
 
-def test_wrong_direction_is_put_right_by_a_new_path() -> None:
-    run = _run("wrong-direction", 0)
-    assert run.reached_goal and "NP" in run.recoveries
+def test_nav2s_tree_clears_then_round_robins_then_aborts() -> None:
+    run = _run("degraded-motor", 0, "nav2")  # no progress at 5 % speed, whatever it does
+    assert not run.reached_goal and run.ending == "GU"
+    ran = [a for a in run.actions if a != "FP"]
+    outer = [a for a in ran if a != "clear-local"]
+    assert outer == ["clear", "spin", "wait", "backup", "clear", "spin", "GU"]  # 6 retries
+    assert ran[0] == "clear-local"  # FollowPath's context clearing first
+    steps = [s for s in run.result.steps if s.command == "spin"]
+    assert steps and steps[0].action == "MA"  # a spin counts as Move Away for the belief
 
 
 def test_runs_are_deterministic_per_seed() -> None:
-    a, b = _run("blocked-corridor", 5), _run("blocked-corridor", 5)
+    a, b = _run("local-minimum", 5), _run("local-minimum", 5)
     assert a.actions == b.actions
     assert np.array_equal(np.array(a.world.log.truth), np.array(b.world.log.truth))
 

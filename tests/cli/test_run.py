@@ -43,4 +43,16 @@ def test_unknown_scenario_is_a_clear_error(tmp_path: Path,
     assert "vigia run --list" in capsys.readouterr().err
     assert main(["run", "nominal", "--decisor", "MLZ", "--out", str(tmp_path)]) == 2
     assert "unknown strategy 'MLZ'" in capsys.readouterr().err
+    assert main(["run", "nominal", "--navigator", "nav3", "--out", str(tmp_path)]) == 2
+    assert "unknown navigator 'nav3' (did you mean 'nav2'?)" in capsys.readouterr().err
+    assert main(["run", "nominal", "--navigator", "nav2", "--decisor", "MLS", "--out",
+                 str(tmp_path)]) == 2
+    assert "has its own" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())  # refused before any file was written
+
+
+def test_json_names_the_navigator(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "local-minimum", "--navigator", "nav2+", "--json", "--out",
+                 str(tmp_path)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["navigator"] == "nav2+" and result["reached_goal"] is True

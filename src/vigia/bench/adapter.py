@@ -12,6 +12,7 @@ import numpy as np
 from vigia.bench.scenario import Scenario
 from vigia.bench.world import BenchWorld
 from vigia.errors import VigiaError
+from vigia.core.telemetry import StackReport
 from vigia.supervisor import ActionOutcome, AdapterError, SimulatedClock, Telemetry
 
 
@@ -53,6 +54,12 @@ class BenchAdapter:
     def poll_outcome(self) -> ActionOutcome | None:
         behavior = self._catch_up().behavior
         return None if behavior is None else behavior.outcome
+
+    def stack_report(self) -> StackReport:
+        """The task the stack is on and its typed failures since the last call (for navigators
+        that read Nav2's error codes)."""
+        nav = self._catch_up().nav
+        return StackReport(nav.index, tuple((f.server, f.code) for f in nav.take_failures()))
 
     def stop(self) -> None:
         if self._world is not None:

@@ -90,6 +90,9 @@ class Behavior(ABC):
     """One action being carried out; ``outcome`` is set when it is done."""
 
     action: ClassVar[str]
+    #: Whether Follow Path after it is a new FollowPath (fresh progress checker, controller on
+    #: the published plan); a clearing inside Nav2's pipeline (``-Context``) is not.
+    restarts_following: ClassVar[bool] = True
 
     def __init__(self, world: BenchWorld) -> None:
         self.world = world
@@ -184,7 +187,8 @@ class ClearCostmap(Behavior):
         nav = self.world.nav
         if self.clears_global:
             nav.costmap.clear()
-        nav.restart()
+        if self.restarts_following:
+            nav.restart()
         if nav.compute_path(self.world.time):
             return self.finish("costmap cleared; a path to the goal", "ALT")
         return self.finish("costmap cleared; still no path to the goal")
@@ -192,11 +196,13 @@ class ClearCostmap(Behavior):
 
 class ClearGlobalCostmap(ClearCostmap):
     action = "clear-global"
+    restarts_following = False
 
 
 class ClearLocalCostmap(ClearCostmap):
     action = "clear-local"
     clears_global = False
+    restarts_following = False
 
 
 # -- the robot model's actions ---------------------------------------------------------------
@@ -214,7 +220,8 @@ class FollowPath(Behavior):
 
     def __init__(self, world: BenchWorld) -> None:
         super().__init__(world)
-        world.nav.restart()
+        if world.behavior is None or world.behavior.restarts_following:
+            world.nav.restart()
 
     def command(self) -> Command:
         world, nav = self.world, self.world.nav

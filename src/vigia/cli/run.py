@@ -12,6 +12,8 @@ from vigia.errors import VigiaError
 
 if TYPE_CHECKING:
     from vigia.bench.scenario import Scenario
+    from vigia.core.alpha import AlphaVectors
+    from vigia.model import POMDP
     from vigia.supervisor import StepRecord
 
 HELP = "run a bench scenario under the supervisor; write its trace and figure"
@@ -53,7 +55,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="folder for the trace and the figure (default ./runs)")
     parser.add_argument("--bag", type=Path, metavar="DIR",
                         help="also record the run as a rosbag2 (MCAP) in the new folder DIR")
-    parser.add_argument("--decisor", help="decision strategy (default: the config's, MLS)")
+    parser.add_argument("--navigator", default="vigia",
+                        help="who recovers: vigia (default), nav2 (Nav2's default tree), nav2+ "
+                             "(the tree with vigia's other recoveries), round-robin")
+    parser.add_argument("--decisor", help="vigia's decision strategy (default: the config's, MLS)")
+    parser.add_argument("--policy", type=Path, metavar="FILE",
+                        help="alpha vectors for --decisor POLICY (from vigia solve -o); without "
+                             "it the model is solved here (HSVI, a few seconds)")
     parser.add_argument("--model", help="model file (default: the embedded robot model)")
 
 
@@ -68,26 +76,30 @@ def run(args: argparse.Namespace) -> int:
         raise VigiaError("name a scenario (vigia run --list shows them)")
     scenario = load_scenario(args.scenario)
     summary = supervise(scenario, seed=args.seed, out=args.out, bag=args.bag,
-                        decisor=args.decisor, model=args.model,
-                        printer=None if args.json else DecisionPrinter())
+                        decisor=args.decisor, model=args.model, navigator=args.navigator,
+                        policy=args.policy, printer=None if args.json else DecisionPrinter())
     if args.json:
         print(json.dumps(summary, allow_nan=False))
     return 0
 
 
 def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrinter | None,
-              bag: Path | None = None, decisor: str | None = None, model: str | None = None
-              ) -> dict[str, object]:
-    """Run ``scenario``, write its trace and figure into ``out`` (and a bag into ``bag``);
-    ``printer`` prints the decisions and the outcome. The run's summary."""
+              bag: Path | None = None, decisor: str | None = None, model: str | None = None,
+              navigator: str = "vigia", policy: Path | None = None) -> dict[str, object]:
+    """Run ``scenario`` under ``navigator``, write its trace and figure into ``out`` (and a bag
+    into ``bag``); ``printer`` prints the decisions and the outcome. The run's summary."""
+    from vigia.bench.navigators import check_navigator, make_navigator
     from vigia.bench.runner import run_scenario
-    from vigia.decision import solved_decisor
     from vigia.formats import load_model
     from vigia.plots.bench import plot_run
     from vigia.supervisor import JsonlTrace
 
     pomdp = load_model(model)
-    chosen = solved_decisor(decisor, pomdp) if decisor else None  # a bad name before any file
+    check_navigator(navigator, decisor)  # a bad name before any work
+    chosen = None
+    if decisor is not None:
+        chosen = make_navigator(navigator, pomdp, decisor=decisor,
+                                alpha=_alpha(pomdp, policy) if decisor == "POLICY" else None)
     stem = out / f"{scenario.name}-seed{seed}"
     sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
     if bag is not None:
@@ -96,7 +108,8 @@ def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrin
         sinks.append(BagRecorder(bag))
     if printer is not None:
         sinks.append(printer)
-    result = run_scenario(scenario, pomdp, seed=seed, decisor=chosen, sinks=sinks)
+    result = run_scenario(scenario, pomdp, seed=seed, decisor=chosen, navigator=navigator,
+                          sinks=sinks)
     figure = plot_run(result, stem.with_suffix(".png"))
     summary = {**result.summary(), "trace": str(stem.with_suffix(".jsonl")),
                "figure": str(figure)}
@@ -109,3 +122,15 @@ def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrin
         print(f"trace {summary['trace']}, figure {figure}"
               + (f", bag {bag}" if bag is not None else ""))
     return summary
+
+
+def _alpha(model: POMDP, policy: Path | None) -> AlphaVectors:
+    """POLICY's alpha vectors: read from ``policy``, or solved here by HSVI."""
+    if policy is not None:
+        from vigia.formats.alpha import read_alpha
+
+        return read_alpha(policy)
+    from vigia.sim.evaluation import POLICY_SECONDS
+    from vigia.solvers import solve
+
+    return solve(model, "hsvi", time_limit=POLICY_SECONDS).alpha

@@ -27,3 +27,7 @@ class Decision:
     reason: str
     #: The numbers used, e.g. ``{"votes": {...}}`` or ``{"q": {...}, "entropy": 0.4}``.
     numbers: dict[str, object] = field(default_factory=dict)
+    #: A behavior of the navigation stack to run in place of ``action`` (a baseline running
+    #: Nav2's ``spin``, ``wait``, ...; see docs/bench.md); the belief is updated as for
+    #: ``action``, the model's action it counts as. ``None``: run ``action`` itself.
+    command: str | None = None

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -77,3 +78,24 @@ class ActionOutcome:
 
     components: frozenset[str] = field(default_factory=frozenset)
     note: str = ""
+
+
+@dataclass(frozen=True)
+class StackReport:
+    """What a navigation stack says of itself, for navigators that read it rather than vigia's
+    monitors (Nav2's behavior tree reads its actions' error codes): the index of the task it is
+    on, and its typed failures since the last report as ``(server, code)``: ``server`` is
+    ``planner`` or ``controller``, ``code`` Nav2's error name (``NO_VALID_PATH``,
+    ``FAILED_TO_MAKE_PROGRESS``, ...)."""
+
+    task: int
+    failures: tuple[tuple[str, str], ...] = ()
+
+
+class ReportsStack(Protocol):
+    """An adapter whose stack reports itself (the bench's does; a Nav2 adapter would, from its
+    actions' results)."""
+
+    def stack_report(self) -> StackReport:
+        """The stack's report since the last call."""
+        ...

@@ -42,6 +42,8 @@ class RoundRobinRecovery(ObservingDecisor):
 
     A symptom is any observation but ``quiet`` after the nominal action. ``tries`` recoveries
     without a quiet nominal step in between end in ``give_up``; the count then starts over.
+    With ``forgive=False`` a quiet step does not reset the count: ``tries`` recoveries, then
+    ``give_up``, whatever came between (as Nav2's RecoveryNode counts, per task).
     The position in the cycle is kept across symptoms, as Nav2's RoundRobin node keeps it.
     """
 
@@ -49,12 +51,12 @@ class RoundRobinRecovery(ObservingDecisor):
     reads_belief = False
 
     def __init__(self, model: POMDP, *, nominal: str, recoveries: Sequence[str], give_up: str,
-                 quiet: str, tries: int = NAV2_RETRIES) -> None:
+                 quiet: str, tries: int = NAV2_RETRIES, forgive: bool = True) -> None:
         self.nominal = model.action_index(nominal)
         self.recoveries = np.array([model.action_index(a) for a in recoveries], dtype=np.int64)
         self.give_up = model.action_index(give_up)
         self.quiet = model.observation_index(quiet)
-        self.tries = tries
+        self.tries, self.forgive = tries, forgive
         self.start_batch(1)
 
     def start_batch(self, size: int) -> None:
@@ -78,8 +80,8 @@ class RoundRobinRecovery(ObservingDecisor):
         followed = actions == self.nominal
         recovered = ~followed & (actions != self.give_up)
         self._cycle += recovered
-        self._failures = np.where(followed & (observations == self.quiet), 0,
-                                  self._failures + recovered)
+        quiet = followed & (observations == self.quiet) & self.forgive
+        self._failures = np.where(quiet, 0, self._failures + recovered)
         self._failures[actions == self.give_up] = 0
         self._symptom = followed & (observations != self.quiet)
 

@@ -97,6 +97,8 @@ class _Step:
 
     index: int
     action: str
+    #: The stack behavior run in place of ``action`` (see :attr:`Decision.command`), if any.
+    command: str | None
     #: The tick at which an FP step's period ends, or a recovery action's time limit.
     last_tick: int
     t_start: float
@@ -165,8 +167,7 @@ class Supervisor:
             self.decisor.reset()
             decision = self.decisor.decide(belief)
             self._emit("begin", self._header(seed, t0, belief, decision))
-            step = self._start(0, model.actions[decision.action], 0, t0, previous=None,
-                               active=active)
+            step = self._start(0, decision, 0, t0, previous=None, active=active)
             tick = 0
             while True:
                 tick += 1
@@ -189,8 +190,8 @@ class Supervisor:
                 if ended_by == "time_limit":
                     reason, message = StopReason.TIME_LIMIT, f"ran for {duration:g} s"
                     break
-                step = self._start(step.index + 1, model.actions[decision.action], tick,
-                                   t_now, previous=step.action, active=active)
+                step = self._start(step.index + 1, decision, tick, t_now,
+                                   previous=step.action, active=active)
         except _AdapterFailed as failure:
             reason, message = StopReason.ADAPTER_ERROR, str(failure)
         except KeyboardInterrupt:
@@ -213,14 +214,17 @@ class Supervisor:
 
     # -- one step --------------------------------------------------------------------------
 
-    def _start(self, index: int, action: str, tick: int, t: float, *, previous: str | None,
-               active: list[Monitor]) -> _Step:
-        limit = self.config.fp_step if action == FOLLOW_PATH else self.config.timeout(action)
-        step = _Step(index, action, tick + self.config.ticks(limit), t)
+    def _start(self, index: int, decision: Decision, tick: int, t: float, *,
+               previous: str | None, active: list[Monitor]) -> _Step:
+        action = self.model.actions[decision.action]
+        command = decision.command if action != FOLLOW_PATH else None
+        run = command or action
+        limit = self.config.fp_step if action == FOLLOW_PATH else self.config.timeout(run)
+        step = _Step(index, action, command, tick + self.config.ticks(limit), t)
         if action == FOLLOW_PATH and previous not in (None, FOLLOW_PATH):
             for m in active:
                 m.reset()
-        self._adapter("start", action)
+        self._adapter("start", run)
         return step
 
     def _advance(self, step: _Step, tick: int, new: list[Telemetry], active: list[Monitor],
@@ -239,7 +243,7 @@ class Supervisor:
         if tick >= step.last_tick:
             self._adapter("stop")
             return "timeout", ActionOutcome(
-                note=f"no outcome in {self.config.timeout(step.action):g} s")
+                note=f"no outcome in {self.config.timeout(step.command or step.action):g} s")
         return None, ActionOutcome()
 
     def _monitor(self, step: _Step, new: list[Telemetry], active: list[Monitor]) -> None:
@@ -276,7 +280,7 @@ class Supervisor:
         observation = "unobserved" if z is None else model.observations[z]
         record = StepRecord(
             index=step.index, t_start=step.t_start, t_end=t, action=step.action,
-            ended_by=ended_by, outcome=frozenset(outcome.components),
+            command=step.command, ended_by=ended_by, outcome=frozenset(outcome.components),
             outcome_note=outcome.note, symptoms=tuple(step.symptoms.values()),
             observation=observation, top_states=self._top(belief),
             marginals=component_marginals(model, belief),

@@ -50,6 +50,9 @@ class StepRecord:
     #: What went wrong and how it was handled: a monitor disabled, an impossible observation.
     events: tuple[str, ...] = ()
     samples: tuple[Telemetry, ...] = field(default=(), repr=False)
+    #: The stack behavior the adapter ran in place of ``action`` (a baseline's Nav2 ``spin``,
+    #: ``wait``, ...); ``None`` when it ran ``action`` itself.
+    command: str | None = None
 
     def as_json(self) -> dict[str, object]:
         return {
@@ -58,6 +61,7 @@ class StepRecord:
             "t_start": self.t_start,  # exact, as the replay of a recording needs them
             "t_end": self.t_end,
             "action": self.action,
+            **({"command": self.command} if self.command is not None else {}),
             "ended_by": self.ended_by,
             "outcome": sorted(self.outcome),
             "outcome_note": self.outcome_note,
