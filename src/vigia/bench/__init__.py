@@ -14,10 +14,10 @@ from vigia.bench.scenario import Scenario, load_scenario, scenario_names
 from vigia.bench.world import BenchWorld
 
 __all__ = [
+    "NAVIGATORS",
     "BenchAdapter",
     "BenchRun",
     "BenchWorld",
-    "NAVIGATORS",
     "Scenario",
     "load_scenario",
     "make_navigator",

@@ -25,8 +25,6 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, ClassVar
 
-import numpy as np
-
 from vigia.bench.controller import HEADINGS, MARGIN, PathFollower, free_distance
 from vigia.bench.navigation import STOP, Command
 from vigia.core.telemetry import ActionOutcome

@@ -225,7 +225,6 @@ class Costmap:
         if np.isfinite(self._step_cost[cell]):
             return cell
         reach = math.ceil(self.spec.tolerance / self.resolution)
-        rows, cols = self.shape
         r0, c0 = max(cell[0] - reach, 0), max(cell[1] - reach, 0)
         window = self._step_cost[r0:cell[0] + reach + 1, c0:cell[1] + reach + 1]
         rr, cc = np.nonzero(np.isfinite(window))

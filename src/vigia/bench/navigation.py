@@ -33,9 +33,9 @@ import numpy as np
 from vigia.bench.controller import PathFollower
 from vigia.bench.costmap import Costmap, CostmapSpec
 from vigia.bench.localization import Localizer
+from vigia.core.telemetry import Telemetry
 from vigia.monitors.eps import ProgressMonitor
 from vigia.monitors.geometry import distance_along
-from vigia.core.telemetry import Telemetry
 
 Command = tuple[float, float]
 STOP: Command = (0.0, 0.0)

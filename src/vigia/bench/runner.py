@@ -17,6 +17,7 @@ from vigia.bench.world import BenchWorld
 from vigia.decision import Decisor
 from vigia.errors import ConfigError
 from vigia.model import POMDP
+from vigia.model.factored import FactoredModel
 from vigia.monitors import build_monitors
 from vigia.supervisor import AdapterError, SimulatedClock, Sink, StopReason
 from vigia.supervisor.config import SupervisorConfig
@@ -77,7 +78,7 @@ class BenchRun:
         }
 
 
-def run_scenario(scenario: Scenario, model: POMDP, *, seed: int | None = 0,
+def run_scenario(scenario: Scenario, model: POMDP | FactoredModel, *, seed: int | None = 0,
                  decisor: Decisor | None = None, navigator: str = "vigia",
                  sinks: Iterable[Sink] = ()) -> BenchRun:
     """Run ``scenario`` under ``navigator`` (see :data:`~vigia.bench.navigators.NAVIGATORS`;

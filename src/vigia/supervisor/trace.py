@@ -53,9 +53,12 @@ class StepRecord:
     #: The stack behavior the adapter ran in place of ``action`` (a baseline's Nav2 ``spin``,
     #: ``wait``, ...); ``None`` when it ran ``action`` itself.
     command: str | None = None
+    #: The components truly active after the step, where the adapter knows them (the bench
+    #: does; :meth:`~vigia.supervisor.adapter.ReportsTruth.truth`); ``None`` on a real robot.
+    truth: frozenset[str] | None = None
 
     def as_json(self) -> dict[str, object]:
-        return {
+        out: dict[str, object] = {
             "kind": "step",
             "index": self.index,
             "t_start": self.t_start,  # exact, as the replay of a recording needs them
@@ -77,6 +80,9 @@ class StepRecord:
                 "last": self.samples[-1].summary() if self.samples else None,
             },
         }
+        if self.truth is not None:
+            out["truth"] = sorted(self.truth)
+        return out
 
 
 class Sink(Protocol):
