@@ -11,11 +11,11 @@ from vigia.model.generated import generated_model
 from vigia.supervisor import JsonlTrace
 
 
-def test_n32_takes_the_papers_recoveries_in_the_blocked_corridor_with_a_projected_belief():
+def test_n32_leaves_the_blocked_corridor_to_the_stack_with_a_projected_belief():
     trace = io.StringIO()
     run = run_scenario(load_scenario("blocked-corridor"), generated_model(32), seed=0,
                        sinks=[JsonlTrace(trace)])
-    assert run.reached_goal and run.recoveries == ["GO", "NP"]
+    assert run.reached_goal and run.recoveries == []  # the stack replans round the boxes
     header = json.loads(trace.getvalue().splitlines()[0])
     assert header["belief"].startswith("factored projected (Boyen-Koller)")
     last = run.result.steps[-1]

@@ -45,13 +45,17 @@ class BehaviorSpec:
     go_pass: float = 1.0
     go_speed: float = 0.2
     go_memory: float = 30.0
-    #: New Path: thinking time; the blockage is marked ``block_ahead`` m ahead of the robot's
-    #: front on the path, as a band ``block_depth`` m deep across the free space there, out to
+    #: New Path: thinking time; a blockage met ``block_ahead`` m ahead of the robot's front on
+    #: the path is marked as a band ``block_depth`` m deep across the free space there, out to
     #: the walls or ``block_span`` m each side of the path, whichever is nearer.
     replan_time: float = 2.0
     block_ahead: float = 0.35
     block_depth: float = 0.3
     block_span: float = 1.5
+    #: What counts as met: a bumper contact of the last ``block_memory`` s, or a lidar return
+    #: off the walls, within ``block_near`` m of that point.
+    block_memory: float = 60.0
+    block_near: float = 0.6
     relocalize_time: float = 3.0
     #: Move Away: back off this far, then turn away this much towards the freer side; done
     #: after ``move_away_time`` s whatever it got.
@@ -279,12 +283,15 @@ class GoOpening(Behavior):
 
 
 class NewPath(Behavior):
-    """NP: mark the blockage in the costmap and plan around it; ALT if a route exists.
+    """NP: mark the blockage the robot met in the costmap and plan around it; ALT if a route
+    exists.
 
-    The mark is a band across the free space just ahead of the robot's front on the path, out
-    to the walls on either side (so it spans a corridor of any width), as deep as
-    ``block_depth``. A mark that would leave no route at all is not kept (the old plan stays and
-    there is no ALT): NP never seals the only way to the goal for good."""
+    The blockage is what the robot met just ahead on its path: where its bumper touched
+    something lately, or what its lidar sees there that is not a wall. The mark is a band across
+    the free space there, out to the walls on either side (so it spans a corridor of any width),
+    ``block_depth`` deep. A robot that met nothing marks nothing and only plans anew. A mark that
+    would leave no route at all is not kept (the old plan stays and there is no ALT): NP never
+    seals the only way to the goal for good."""
 
     action = "NP"
 
@@ -292,17 +299,20 @@ class NewPath(Behavior):
         if self.elapsed < self.spec.replan_time:
             return STOP
         world, nav, spec = self.world, self.world.nav, self.spec
-        reach = world.robot_spec.radius + spec.block_ahead
-        where, direction = world.point_ahead(reach)
-        band = nav.costmap.band(where, direction, spec.block_depth, spec.block_span)
+        where, direction = world.point_ahead(world.robot_spec.radius + spec.block_ahead)
+        met = nav.blockage(world.time, where, world.points, spec.block_memory,
+                           spec.block_near)
         before = nav.costmap.marks.copy()
-        nav.costmap.mark(band)
+        if met is not None:
+            nav.costmap.mark(nav.costmap.band(met, direction, spec.block_depth,
+                                              spec.block_span))
         nav.restart()
+        what = ("nothing met to mark" if met is None
+                else f"round the blockage at ({met[0]:.1f}, {met[1]:.1f})")
         if nav.try_replan(world.time):
-            return self.finish(f"new route of {nav.to_go():.1f} m around ({where[0]:.1f}, "
-                               f"{where[1]:.1f})", "ALT")
+            return self.finish(f"new route of {nav.to_go():.1f} m, {what}", "ALT")
         nav.costmap.set_marks(before)
-        return self.finish(f"no route around ({where[0]:.1f}, {where[1]:.1f})")
+        return self.finish(f"no route, {what}")
 
 
 class Relocalize(Behavior):

@@ -81,7 +81,9 @@ class Costmap:
         self.obstacles = np.zeros_like(self.static)
         self.marks = np.zeros_like(self.static)
         self._steps = np.arange(0.0, spec.raytrace_max_range, res / 2)
-        self._static_cost = self._inflation(distance_transform_edt(~self.static) * res)
+        #: Each cell's distance to the nearest wall, m.
+        self.wall_distance = distance_transform_edt(~self.static) * res
+        self._static_cost = self._inflation(self.wall_distance)
         reach = math.ceil(spec.inflation_radius / res)
         dr, dc = np.mgrid[-reach:reach + 1, -reach:reach + 1]
         self._kernel = self._inflation(np.hypot(dr, dc) * res)
@@ -106,6 +108,12 @@ class Costmap:
 
     def point_of(self, row: int, col: int) -> tuple[float, float]:
         return ((col + 0.5) * self.resolution, (row + 0.5) * self.resolution)
+
+    def off_walls(self, points: np.ndarray, margin: float) -> np.ndarray:
+        """Which of the map points ``(N, 2)`` are farther than ``margin`` from every wall (what
+        the lidar sees that is not on the map)."""
+        r, c = self.cells(points)
+        return self.wall_distance[r, c] > margin
 
     def passable(self, x: float, y: float) -> bool:
         return bool(self.cost[self.cell_of(x, y)] < INSCRIBED)
@@ -141,6 +149,13 @@ class Costmap:
         """Put the marks layer back to ``marks`` (a mark that must not stay)."""
         self.marks = marks.copy()
         self._inflate()
+
+    def box(self, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+        """The cells whose centres lie in the box ``(x0, y0, x1, y1)``, as a mask."""
+        rows, cols = self.shape
+        yy = (np.arange(rows) + 0.5) * self.resolution
+        xx = (np.arange(cols) + 0.5) * self.resolution
+        return (((yy >= y0) & (yy <= y1))[:, None] & ((xx >= x0) & (xx <= x1))[None, :])
 
     def band(self, where: tuple[float, float], direction: float, depth: float,
              span: float) -> np.ndarray:

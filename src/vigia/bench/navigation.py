@@ -97,6 +97,8 @@ class Navigation:
         #: Distance left along the plan over the last seconds, ``(t, to_go)`` (Go Opening
         #: measures its gain against the best of them).
         self.to_go_history: deque[tuple[float, float]] = deque()
+        #: Where the front bumper touched something, ``(t, x, y)`` by the estimate.
+        self.contacts: list[tuple[float, float, float]] = []
         #: Looking around for landmarks (radians turned so far), and when it last did.
         self.looking: float | None = None
         self.looked_at = -math.inf
@@ -184,6 +186,28 @@ class Navigation:
                        f"{spec.movement_time_allowance:g} s")
             self.progress.reset()
 
+    def bumped(self, t: float, reach: float) -> None:
+        """The front bumper touched something ``reach`` m ahead of the robot's centre."""
+        pose = self.pose
+        self.contacts.append((t, pose[0] + reach * math.cos(pose[2]),
+                              pose[1] + reach * math.sin(pose[2])))
+
+    def blockage(self, t: float, where: tuple[float, float], points: np.ndarray,
+                 memory: float, near: float) -> tuple[float, float] | None:
+        """Where the robot met a blockage near ``where`` (a point just ahead on its path): a
+        bumper contact of the last ``memory`` s within ``near`` m of it, else a lidar return
+        (``points`` in the robot frame) off the walls within ``near`` m of it; None when it
+        met nothing there (then there is nothing to mark)."""
+        for when, x, y in reversed(self.contacts):
+            if when >= t - memory and math.hypot(x - where[0], y - where[1]) <= near:
+                return where
+        if len(points):
+            hits = self.to_map(points)
+            close = np.hypot(*(hits - np.asarray(where)).T) <= near
+            if (close & self.costmap.off_walls(hits, 0.15)).any():
+                return where
+        return None
+
     def route_is_stale(self) -> bool:
         """Whether the controller follows a route other than the published plan (a fault)."""
         return self.route is not None and self.route is not self.path
@@ -235,6 +259,7 @@ class Navigation:
         self.index += 1
         self.costmap.clear()
         self.to_go_history.clear()
+        self.contacts.clear()
         self.restart()
         self.compute_path(t)
 

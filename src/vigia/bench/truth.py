@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from vigia.bench.planner import GridPlanner
+from vigia.bench.costmap import Costmap, CostmapSpec
 from vigia.bench.world import BenchWorld
 
 STUCK_RADIUS, STUCK_TIME = 0.2, 5.0
@@ -32,7 +32,7 @@ BLOCK_MARGIN = 0.05
 
 
 class GroundTruth:
-    """The components truly active in a world; build one per run (it caches the planner that
+    """The components truly active in a world; build one per run (it caches a costmap that
     knows every obstacle)."""
 
     def __init__(self, world: BenchWorld) -> None:
@@ -40,7 +40,7 @@ class GroundTruth:
         self._boxes = np.array([o.box for o in world.scenario.obstacles]).reshape(-1, 4)
         self._unseen = np.array([o.box for o in world.scenario.obstacles
                                  if not o.visible]).reshape(-1, 4)
-        self._omniscient: GridPlanner | None = None
+        self._omniscient: Costmap | None = None
         self._reachable: dict[tuple[int, tuple[int, int]], bool] = {}
 
     def components(self) -> frozenset[str]:
@@ -88,18 +88,17 @@ class GroundTruth:
         if goal is None:
             return True
         if self._omniscient is None:
-            spec = world.robot_spec
-            self._omniscient = GridPlanner(world.scenario.floor, radius=spec.radius + 0.05)
+            self._omniscient = Costmap(world.scenario.floor, CostmapSpec(),
+                                       world.robot_spec.radius)
+            blocked = np.zeros(self._omniscient.shape, dtype=bool)
             for x0, y0, x1, y1 in self._boxes:
-                xs = np.arange(x0, x1 + 0.05, 0.05)
-                ys = np.arange(y0, y1 + 0.05, 0.05)
-                grid = np.array(np.meshgrid(xs, ys)).reshape(2, -1).T
-                self._omniscient.mark_points(grid, spec.radius)
+                blocked |= self._omniscient.box(x0, y0, x1, y1)
+            self._omniscient.mark(blocked)
         cell = self._omniscient.cell_of(float(pose[0]), float(pose[1]))
         key = (world.nav.index, cell)
         if key not in self._reachable:
-            self._reachable[key] = self._omniscient.plan(
-                (float(pose[0]), float(pose[1])), goal) is not None
+            path, _ = self._omniscient.plan((float(pose[0]), float(pose[1])), goal)
+            self._reachable[key] = path is not None
         return self._reachable[key]
 
 

@@ -121,6 +121,7 @@ class BenchWorld:
         since = self.time - self._bumped_at
         if self.sim.bumped and v > 0 and since > BUMPER_HOLD + BACK_OFF_TIME:
             self._bumped_at, since = self.time, 0.0
+            self.nav.bumped(self.time, self.robot_spec.radius)
         drive = ((0.0, 0.0) if since < BUMPER_HOLD else
                  (-BACK_OFF_SPEED, 0.0) if since < BUMPER_HOLD + BACK_OFF_TIME else (v, w))
         before = self.sim.pose
