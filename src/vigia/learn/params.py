@@ -32,7 +32,10 @@ class Number:
     expected count of steps in which it could have happened.
     """
 
+    #: As :mod:`vigia.formats.numbers` names it in the file: ``transition NNP FP arise``.
     name: str
+    #: The word for it within its rule: ``arise``, ``leak``, a cause, ``fires``, ``to 2``.
+    part: str
     kind: str  # "transition" | "observation"
     rule: int  # index into the model's transitions or observations
     prior: float
@@ -64,10 +67,12 @@ def _free(p: np.ndarray) -> bool:
     return int(np.count_nonzero(p)) >= 2
 
 
-def _rule_label(rule: TransitionRule | ObservationRule, actions: tuple[str, ...] | None) -> str:
-    names = "*" if actions is None else " ".join(actions)
+def _head(kind: str, rule: TransitionRule | ObservationRule) -> str:
+    """A rule's statement head as :mod:`vigia.formats.numbers` names it (``transition RT FP
+    given PP``), so that a fitted number and a swept one share their name."""
+    names = "*" if rule.actions is None else " ".join(rule.actions)
     given = f" given {' '.join(map(str, rule.given))}" if rule.given else ""
-    return f"{rule.component} : {names}{given}"
+    return f"{kind} {rule.component} {names}{given}"
 
 
 class Structure:
@@ -221,7 +226,7 @@ class Structure:
         out: list[Number] = []
         for i, (rule, p0, c) in enumerate(zip(model.transitions, prior.transitions,
                                               counts.transitions, strict=True)):
-            label = _rule_label(rule, rule.actions)
+            head = _head("transition", rule)
             comp = model.components[self.component_of[i]]
             rows = [(None, p0.table, rule.table, c)] if rule.table.ndim == 1 else \
                 [(v, p0.table[v], rule.table[v], c[v]) for v in range(len(rule.table))]
@@ -230,18 +235,18 @@ class Structure:
                     continue
                 total = float(crow.sum())
                 for w in range(len(row)):
-                    if prow[w] == 0 or (comp.is_binary and v is not None and w == v):
-                        continue  # a structural zero; a binary row's "stays" is 1 - the other
+                    if prow[w] == 0 or (comp.is_binary and w == (0 if v is None else v)):
+                        continue  # a structural zero; a binary row's other entry is 1 - this
                     if comp.is_binary and v is not None:
                         part = "arise" if v == 0 else "clear"
                     elif v is None:
-                        part = f"to {comp.values[w]}"
+                        part = f"to {w + 1}"
                     else:
-                        part = f"{comp.values[v]} -> {comp.values[w]}"
-                    out.append(Number(f"transition {label} : {part}", "transition", i,
+                        part = str(v * len(row) + w + 1)
+                    out.append(Number(f"{head} {part}", part, "transition", i,
                                       float(prow[w]), float(row[w]), float(crow[w]), total))
         for i, (rule, p0) in enumerate(zip(model.observations, prior.observations, strict=True)):
-            label = _rule_label(rule, rule.actions)
+            head = _head("observation", rule)
             if isinstance(rule.law, NoisyOr):
                 assert isinstance(p0.law, NoisyOr)
                 c = counts.noisy[i]
@@ -251,7 +256,7 @@ class Structure:
                            zip(p0.law.causes, rule.law.causes, strict=True)]]
                 for (part, q, v), (e, t) in zip(terms, c, strict=True):
                     if 0.0 < q < 1.0:
-                        out.append(Number(f"observation {label} : {part}", "observation", i,
+                        out.append(Number(f"{head} {part}", part, "observation", i,
                                           float(q), float(v), float(e), float(t)))
             else:
                 c = counts.tables[i]
@@ -262,8 +267,9 @@ class Structure:
                 fired = range(1, len(rule.law)) if comp.is_binary else range(len(rule.law))
                 for w in fired:
                     if p0.law[w] > 0:
-                        part = "fires" if comp.is_binary else comp.values[w]
-                        out.append(Number(f"observation {label} : {part}", "observation", i,
+                        part = "" if comp.is_binary else str(w + 1)
+                        out.append(Number(f"{head} {part}".rstrip(), part or "fires",
+                                          "observation", i,
                                           float(p0.law[w]), float(rule.law[w]),  # type: ignore[index]
                                           float(c[w]), float(c.sum())))
         return out
@@ -325,3 +331,49 @@ def _log_dirichlet(prior: np.ndarray, value: np.ndarray, strength: float) -> flo
     positive = prior > 0
     return float(strength * np.sum(prior[positive] * np.log(np.maximum(value[positive],
                                                                        1e-300))))
+
+
+def named_numbers(model: FactoredModel) -> dict[str, float]:
+    """Every free number of ``model`` by name (as :meth:`Structure.numbers` names them)."""
+    A, S, Z = len(model.actions), model.num_states, model.num_observations
+    structure = Structure(model)
+    counts = structure.counts(model, np.zeros((A, S, S)), np.zeros((A, S, Z)))
+    return {n.name: n.value for n in structure.numbers(model, model, counts)}
+
+
+def perturbed(model: FactoredModel, rng: np.random.Generator, low: float = 0.5,
+              high: float = 2.0) -> FactoredModel:
+    """``model`` with the odds ``p / (1 - p)`` of every free number scaled by a factor drawn
+    log-uniformly from ``[low, high]`` (so numbers near 1 stay probabilities); what learning's
+    recovery is tested against. A binary row keeps its other entry at 1 minus the number."""
+    def scale(p: float) -> float:
+        f = float(np.exp(rng.uniform(np.log(low), np.log(high))))
+        return f * p / (1.0 - p + f * p) if 0.0 < p < 1.0 else p
+
+    def scale_row(row: np.ndarray, keep: int) -> np.ndarray:
+        if not _free(row):
+            return row
+        out = row.copy()
+        out[keep] = scale(float(row[keep]))
+        out[1 - keep] = 1.0 - out[keep]
+        return out
+
+    transitions = []
+    for r in model.transitions:
+        table = r.table
+        if table.shape == (2, 2):
+            table = np.array([scale_row(table[0], 1), scale_row(table[1], 0)])
+        elif table.shape == (2,):
+            table = scale_row(table, 1)
+        transitions.append(dataclasses.replace(r, table=table))
+    observations = []
+    for r in model.observations:
+        law: np.ndarray | NoisyOr
+        if isinstance(r.law, NoisyOr):
+            law = NoisyOr(scale(r.law.leak), tuple((c, scale(p)) for c, p in r.law.causes))
+        else:
+            law = scale_row(r.law, 1) if r.law.shape == (2,) else r.law
+        observations.append(dataclasses.replace(r, law=law))
+    return dataclasses.replace(model, transitions=tuple(transitions),
+                               observations=tuple(observations),
+                               source=f"{model.source} perturbed", _cache={})
