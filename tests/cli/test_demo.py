@@ -1,4 +1,4 @@
-"""``vigia demo``: the blocked corridor end to end, decisions printed, figure written."""
+"""``vigia demo``: the glass panel end to end, decisions printed, figure written."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ import pytest
 from vigia.cli import main
 
 
-def test_demo_prints_go_then_np_and_writes_the_figure(
+def test_demo_prints_a_new_path_and_writes_the_figure(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["demo", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert out.index("-> GO") < out.index("-> NP")
-    assert "blocked-corridor: reached" in out
-    assert (tmp_path / "blocked-corridor-seed0.png").stat().st_size > 10_000
-    assert (tmp_path / "blocked-corridor-seed0.jsonl").is_file()
+    assert "-> NP" in out and "ALT" in out
+    assert "invisible-obstacle: reached" in out
+    assert (tmp_path / "invisible-obstacle-seed0.png").stat().st_size > 10_000
+    assert (tmp_path / "invisible-obstacle-seed0.jsonl").is_file()

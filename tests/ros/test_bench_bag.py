@@ -10,12 +10,13 @@ from vigia.model.robot import robot_model
 from vigia.ros import BagRecorder, read_bag, replay
 
 
-def test_the_blocked_corridor_replays_from_its_bag(tmp_path):
+def test_a_degraded_motor_run_replays_from_its_bag(tmp_path):
     model = robot_model()
-    # the first 70 s hold the blockage, GO and NP, and keep the test short
-    scenario = dataclasses.replace(load_scenario("blocked-corridor"), time_limit=70.0)
+    # the first 60 s hold the fault and the call for help, and keep the test short (the
+    # blocked corridor, used before issue 10, is now the stack's own business: no recovery)
+    scenario = dataclasses.replace(load_scenario("degraded-motor"), time_limit=60.0)
     live = run_scenario(scenario, model, seed=0, sinks=[BagRecorder(tmp_path / "bench")]).result
-    assert [a for a in dict.fromkeys(live.actions) if a != "FP"] == ["GO", "NP"]
+    assert [a for a in dict.fromkeys(live.actions) if a != "FP"] == ["SH"]
     again, _ = replay(read_bag(tmp_path / "bench"), model)
     fields = ("action", "ended_by", "outcome", "observation", "next_action", "reason")
     assert [[getattr(s, f) for f in fields] for s in again.steps] == \

@@ -1,12 +1,16 @@
-"""``vigia demo``: the paper's first scene end to end, a corridor blocked on the robot's path."""
+"""``vigia demo``: a scene of the paper's end to end, a glass panel across the robot's path.
+
+(It was the blocked corridor; since issue 10 the navigation stack replans round what its lidar
+sees by itself, so the supervisor has nothing to do there. The glass its lidar cannot see is
+still the supervisor's.)"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-HELP = "the blocked-corridor scene of the paper on the bench, decisions printed as they happen"
-SCENARIO = "blocked-corridor"
+HELP = "the invisible-obstacle scene of the paper on the bench, decisions printed as they happen"
+SCENARIO = "invisible-obstacle"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
