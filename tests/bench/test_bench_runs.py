@@ -10,7 +10,7 @@ from vigia.bench.navigators import NAVIGATORS
 from vigia.bench.runner import BenchRun, run_scenario
 from vigia.bench.scenario import load_scenario
 from vigia.bench.world import BenchWorld
-from vigia.model.robot import robot_model
+from vigia.formats.embedded import robot_model
 from vigia.supervisor import AdapterError
 
 

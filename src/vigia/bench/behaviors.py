@@ -23,15 +23,15 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar, Protocol
+
+import numpy as np
 
 from vigia.bench.controller import HEADINGS, MARGIN, PathFollower, free_distance
-from vigia.bench.navigation import STOP, Command
+from vigia.bench.navigation import STOP, Command, Navigation
+from vigia.bench.simulation import RobotSpec, Simulation
 from vigia.core.telemetry import ActionOutcome
 from vigia.monitors.geometry import wrap_angle
-
-if TYPE_CHECKING:
-    from vigia.bench.world import BenchWorld
 
 
 @dataclass(frozen=True)
@@ -88,6 +88,33 @@ class Nav2Spec:
 NAV2 = Nav2Spec()
 
 
+class _Steps(Protocol):
+    step_time: float
+
+
+class World(Protocol):
+    """What a behavior reads and does of the world it runs in
+    (:class:`vigia.bench.world.BenchWorld`, which makes the behaviors)."""
+
+    behavior_spec: BehaviorSpec
+    robot_spec: RobotSpec
+    nav: Navigation
+    sim: Simulation
+    points: np.ndarray
+    behavior: Behavior | None
+
+    @property
+    def scenario(self) -> _Steps: ...
+    @property
+    def time(self) -> float: ...
+    def end_task(self, ended: str) -> None: ...
+    def truly_at_goal(self) -> bool: ...
+    def repair(self) -> str: ...
+    def relocalize(self) -> None: ...
+    def localization_error(self) -> tuple[float, float]: ...
+    def point_ahead(self, distance: float) -> tuple[tuple[float, float], float]: ...
+
+
 class Behavior(ABC):
     """One action being carried out; ``outcome`` is set when it is done."""
 
@@ -96,7 +123,7 @@ class Behavior(ABC):
     #: the published plan); a clearing inside Nav2's pipeline (``-Context``) is not.
     restarts_following: ClassVar[bool] = True
 
-    def __init__(self, world: BenchWorld) -> None:
+    def __init__(self, world: World) -> None:
         self.world = world
         self.spec = world.behavior_spec
         self.started = world.time
@@ -123,7 +150,7 @@ class Spin(Behavior):
 
     action = "spin"
 
-    def __init__(self, world: BenchWorld, angle: float = NAV2.spin_dist) -> None:
+    def __init__(self, world: World, angle: float = NAV2.spin_dist) -> None:
         super().__init__(world)
         self.angle = angle
         self.turned, self.last = 0.0, float(world.nav.pose[2])
@@ -146,7 +173,7 @@ class BackUp(Behavior):
 
     action = "backup"
 
-    def __init__(self, world: BenchWorld, distance: float = NAV2.backup_dist,
+    def __init__(self, world: World, distance: float = NAV2.backup_dist,
                  speed: float = NAV2.backup_speed) -> None:
         super().__init__(world)
         self.distance, self.speed = distance, speed
@@ -220,7 +247,7 @@ class FollowPath(Behavior):
 
     action = "FP"
 
-    def __init__(self, world: BenchWorld) -> None:
+    def __init__(self, world: World) -> None:
         super().__init__(world)
         if world.behavior is None or world.behavior.restarts_following:
             world.nav.restart()
@@ -257,7 +284,7 @@ class GoOpening(Behavior):
 
     action = "GO"
 
-    def __init__(self, world: BenchWorld) -> None:
+    def __init__(self, world: World) -> None:
         super().__init__(world)
         robot = world.robot_spec
         controller = replace(world.nav.follower.spec, room=0.4, slow_distance=0.5,
@@ -336,7 +363,7 @@ class MoveAway(Behavior):
 
     action = "MA"
 
-    def __init__(self, world: BenchWorld) -> None:
+    def __init__(self, world: World) -> None:
         super().__init__(world)
         self.backup = BackUp(world, self.spec.back_off, self.spec.back_off_speed)
         self.spin: Spin | None = None

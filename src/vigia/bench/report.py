@@ -21,9 +21,13 @@ from dataclasses import dataclass
 from functools import cache
 from itertools import combinations
 
+from vigia.bench.runner import run_scenario
 from vigia.bench.scenario import Scenario, load_scenario
+from vigia.decision import make_decisor
 from vigia.errors import ConfigError, UnknownNameError
 from vigia.extras import require
+from vigia.formats.embedded import robot_model
+from vigia.solvers.mdp import value_iteration
 
 #: The navigators, in the table's order: vigia with each decisor; the baselines.
 VIGIA = ("vigia-MLS", "vigia-QMDP", "vigia-POLICY")
@@ -76,24 +80,17 @@ def exact_p(wins: int, losses: int) -> float:
 
 @cache
 def _model():  # type: ignore[no-untyped-def]
-    from vigia.model.robot import robot_model
-
     return robot_model()
 
 
 @cache
 def _mdp():  # type: ignore[no-untyped-def]
-    from vigia.solvers.mdp import value_iteration
-
     return value_iteration(_model())
 
 
 def run_one(navigator: str, scenario: str, seed: int, alpha: object = None) -> Outcome:
     """Run ``scenario`` (a name or a .toml path) under ``navigator`` with ``seed``; ``alpha``
     are the alpha vectors vigia-POLICY acts by."""
-    from vigia.bench.runner import run_scenario
-    from vigia.decision import make_decisor
-
     if navigator not in NAVIGATORS:
         raise UnknownNameError("navigator", navigator, NAVIGATORS)
     loaded = load_scenario(scenario)
@@ -155,11 +152,18 @@ def _cells(runs: list[Outcome], nominal: bool) -> list[str]:
     expected = f"{sum(r.as_expected for r in runs)}/{n}"
     if failed:
         expected += " (" + ", ".join(f"{c} {m}" for c, m in failed.most_common(2)) + ")"
-    sequence, count = Counter(" ".join(r.recoveries) or "-" for r in runs).most_common(1)[0]
+    sequence, count = Counter(_shown(r.recoveries) for r in runs).most_common(1)[0]
     alarms = f"{sum(bool(r.recoveries) for r in runs)}/{n}" if nominal else ""
     return [f"{k}/{n}", f"{low:.2f}-{high:.2f}",
             f"{statistics.median(times):.0f}" if times else "-", expected,
             f"{sequence} ({count})", alarms]
+
+
+def _shown(recoveries: tuple[str, ...], most: int = 8) -> str:
+    """A recovery sequence for the table: ``-`` for none; a long one cut, the rest counted."""
+    if len(recoveries) <= most:
+        return " ".join(recoveries) or "-"
+    return " ".join(recoveries[:most - 2]) + f" ... {recoveries[-1]} ({len(recoveries)} in all)"
 
 
 def pair(a: list[Outcome], b: list[Outcome]) -> tuple[int, int, int, int]:

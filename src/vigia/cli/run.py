@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
-from vigia.errors import VigiaError
+from vigia.errors import MemoryBudgetError, VigiaError
+from vigia.model.factored import FactoredModel
 
 if TYPE_CHECKING:
     from vigia.bench.scenario import Scenario
@@ -62,7 +63,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", type=Path, metavar="FILE",
                         help="alpha vectors for --decisor POLICY (from vigia solve -o); without "
                              "it the model is solved here (HSVI, a few seconds)")
-    parser.add_argument("--model", help="model file (default: the embedded robot model)")
+    parser.add_argument("--model", help="model file (default: the embedded robot model); a "
+                        "factored one the flat path refuses runs on factored beliefs")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -91,16 +93,28 @@ def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrin
     into ``bag``); ``printer`` prints the decisions and the outcome. The run's summary."""
     from vigia.bench.navigators import check_navigator, make_navigator
     from vigia.bench.runner import run_scenario
-    from vigia.formats import load_model
+    from vigia.formats import load_factored, load_model
     from vigia.plots.bench import plot_run
     from vigia.supervisor import JsonlTrace
 
-    pomdp = load_model(model)
     check_navigator(navigator, decisor)  # a bad name before any work
-    chosen = None
-    if decisor is not None:
+    factored = load_factored(model)
+    try:
+        pomdp: POMDP | FactoredModel = load_model(model)
+    except MemoryBudgetError:
+        if factored is None:
+            raise
+        pomdp = factored  # past the flat path: the factored belief (docs/factored.md)
+    if isinstance(pomdp, FactoredModel):
+        from vigia.belief.factored import FactoredFilter
+        from vigia.decision.factored import make_factored_decisor
+
+        chosen = make_factored_decisor(decisor, FactoredFilter(pomdp)) if decisor else None
+    elif decisor is not None:
         chosen = make_navigator(navigator, pomdp, decisor=decisor,
                                 alpha=_alpha(pomdp, policy) if decisor == "POLICY" else None)
+    else:
+        chosen = None
     stem = out / f"{scenario.name}-seed{seed}"
     sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
     if bag is not None:

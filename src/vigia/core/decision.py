@@ -31,3 +31,6 @@ class Decision:
     #: Nav2's ``spin``, ``wait``, ...; see docs/bench.md); the belief is updated as for
     #: ``action``, the model's action it counts as. ``None``: run ``action`` itself.
     command: str | None = None
+
+
+__all__ = ["TIE_TOLERANCE", "Decision", "first_best"]

@@ -99,3 +99,7 @@ class ReportsStack(Protocol):
     def stack_report(self) -> StackReport:
         """The stack's report since the last call."""
         ...
+
+
+__all__ = ["NUMERIC_FIELDS", "ActionOutcome", "ReportsStack", "StackReport", "Telemetry",
+           "path_length"]
