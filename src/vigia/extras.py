@@ -21,6 +21,8 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "ros": ("rosbags",),
     "plot": ("matplotlib",),
     "sweep": ("joblib", "ray", "dask"),
+    "ros2": ("rclpy", "nav_msgs", "geometry_msgs", "sensor_msgs", "std_msgs", "std_srvs",
+             "action_msgs", "diagnostic_msgs", "rosgraph_msgs", "builtin_interfaces"),
 }
 
 

@@ -27,11 +27,11 @@ from typing import ClassVar, Protocol
 
 import numpy as np
 
-from vigia.bench.controller import HEADINGS, MARGIN, PathFollower, free_distance
+from vigia.bench.controller import MARGIN, PathFollower
 from vigia.bench.navigation import STOP, Command, Navigation
 from vigia.bench.simulation import RobotSpec, Simulation
 from vigia.core.telemetry import ActionOutcome
-from vigia.monitors.geometry import wrap_angle
+from vigia.monitors.geometry import freer_side, wrap_angle
 
 
 @dataclass(frozen=True)
@@ -376,10 +376,8 @@ class MoveAway(Behavior):
             command = self.backup.command()
             if self.backup.outcome is None:
                 return command
-            room = free_distance(world.points, HEADINGS, world.robot_spec.radius + MARGIN,
-                                 world.robot_spec.lidar_range)
-            left, right = room[HEADINGS > 0].mean(), room[HEADINGS < 0].mean()
-            self.spin = Spin(world, math.copysign(spec.turn_away, left - right))
+            self.spin = Spin(world, spec.turn_away * freer_side(
+                world.points, world.robot_spec.radius + MARGIN, world.robot_spec.lidar_range))
         command = self.spin.command()
         if self.spin.outcome is None:
             return command
