@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from functools import cache
 from itertools import combinations
 
-from vigia.bench.nav2 import run_nav2
 from vigia.bench.runner import run_scenario
 from vigia.bench.scenario import Scenario, load_scenario
 from vigia.decision import make_decisor
@@ -32,7 +31,7 @@ from vigia.solvers.mdp import value_iteration
 
 #: The navigators, in the table's order: vigia with each decisor; the baselines.
 VIGIA = ("vigia-MLS", "vigia-QMDP", "vigia-POLICY")
-BASELINES = ("nav2",)
+BASELINES = ("nav2", "nav2+", "round-robin")
 NAVIGATORS = (*VIGIA, *BASELINES)
 #: Two times to goal closer than this (s) are a tie in the sign test.
 TIME_TIE = 0.5
@@ -96,14 +95,13 @@ def run_one(navigator: str, scenario: str, seed: int, alpha: object = None) -> O
         raise UnknownNameError("navigator", navigator, NAVIGATORS)
     loaded = load_scenario(scenario)
     began = time.process_time()
-    if navigator == "nav2":
-        run = run_nav2(loaded, seed=seed)
-        recoveries, ending, world = tuple(run.recoveries), run.ending, run.world
+    if navigator in BASELINES:
+        run = run_scenario(loaded, _model(), seed=seed, navigator=navigator)
     else:
         name = navigator.removeprefix("vigia-")
         decisor = make_decisor(name, _model(), mdp=_mdp(), alpha=alpha)  # type: ignore[arg-type]
         run = run_scenario(loaded, _model(), seed=seed, decisor=decisor)
-        recoveries, ending, world = tuple(run.recoveries), run.ending, run.world
+    recoveries, ending, world = tuple(run.recoveries), run.ending, run.world
     tasks = tuple(r.ended for r in world.nav.results)
     held = loaded.expect.check(world.ending, tasks, recoveries)
     return Outcome(navigator, loaded.name, seed, world.reached_all, round(world.time, 3), ending,

@@ -13,6 +13,7 @@ from vigia.model.factored import FactoredModel
 
 if TYPE_CHECKING:
     from vigia.bench.scenario import Scenario
+    from vigia.core.alpha import AlphaVectors
     from vigia.model import POMDP
     from vigia.supervisor import StepRecord
 
@@ -55,7 +56,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="folder for the trace and the figure (default ./runs)")
     parser.add_argument("--bag", type=Path, metavar="DIR",
                         help="also record the run as a rosbag2 (MCAP) in the new folder DIR")
-    parser.add_argument("--decisor", help="decision strategy (default: the config's, MLS)")
+    parser.add_argument("--navigator", default="vigia",
+                        help="who recovers: vigia (default), nav2 (Nav2's default tree), nav2+ "
+                             "(the tree with vigia's other recoveries), round-robin")
+    parser.add_argument("--decisor", help="vigia's decision strategy (default: the config's, MLS)")
+    parser.add_argument("--policy", type=Path, metavar="FILE",
+                        help="alpha vectors for --decisor POLICY (from vigia solve -o); without "
+                             "it the model is solved here (HSVI, a few seconds)")
     parser.add_argument("--model", help="model file (default: the embedded robot model); a "
                         "factored one the flat path refuses runs on factored beliefs")
 
@@ -72,24 +79,25 @@ def run(args: argparse.Namespace) -> int:
         raise VigiaError("name a scenario (vigia run --list shows them)")
     scenario = load_scenario(args.scenario)
     summary = supervise(scenario, seed=args.seed, out=args.out, bag=args.bag,
-                        decisor=args.decisor, model=args.model,
-                        printer=None if args.json else DecisionPrinter())
+                        decisor=args.decisor, model=args.model, navigator=args.navigator,
+                        policy=args.policy, printer=None if args.json else DecisionPrinter())
     if args.json:
         print(json.dumps(summary, allow_nan=False))
     return 0
 
 
 def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrinter | None,
-              bag: Path | None = None, decisor: str | None = None, model: str | None = None
-              ) -> dict[str, object]:
-    """Run ``scenario``, write its trace and figure into ``out`` (and a bag into ``bag``);
-    ``printer`` prints the decisions and the outcome. The run's summary."""
+              bag: Path | None = None, decisor: str | None = None, model: str | None = None,
+              navigator: str = "vigia", policy: Path | None = None) -> dict[str, object]:
+    """Run ``scenario`` under ``navigator``, write its trace and figure into ``out`` (and a bag
+    into ``bag``); ``printer`` prints the decisions and the outcome. The run's summary."""
+    from vigia.bench.navigators import check_navigator, make_navigator
     from vigia.bench.runner import run_scenario
-    from vigia.decision import solved_decisor
     from vigia.formats import load_factored, load_model
     from vigia.plots.bench import plot_run
     from vigia.supervisor import JsonlTrace
 
+    check_navigator(navigator, decisor)  # a bad name before any work
     factored = load_factored(model)
     try:
         pomdp: POMDP | FactoredModel = load_model(model)
@@ -102,8 +110,11 @@ def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrin
         from vigia.decision.factored import make_factored_decisor
 
         chosen = make_factored_decisor(decisor, FactoredFilter(pomdp)) if decisor else None
+    elif decisor is not None:
+        chosen = make_navigator(navigator, pomdp, decisor=decisor,
+                                alpha=_alpha(pomdp, policy) if decisor == "POLICY" else None)
     else:
-        chosen = solved_decisor(decisor, pomdp) if decisor else None  # a bad name first
+        chosen = None
     stem = out / f"{scenario.name}-seed{seed}"
     sinks: list[object] = [JsonlTrace(stem.with_suffix(".jsonl"))]
     if bag is not None:
@@ -112,7 +123,8 @@ def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrin
         sinks.append(BagRecorder(bag))
     if printer is not None:
         sinks.append(printer)
-    result = run_scenario(scenario, pomdp, seed=seed, decisor=chosen, sinks=sinks)
+    result = run_scenario(scenario, pomdp, seed=seed, decisor=chosen, navigator=navigator,
+                          sinks=sinks)
     figure = plot_run(result, stem.with_suffix(".png"))
     summary = {**result.summary(), "trace": str(stem.with_suffix(".jsonl")),
                "figure": str(figure)}
@@ -125,3 +137,15 @@ def supervise(scenario: Scenario, *, seed: int, out: Path, printer: DecisionPrin
         print(f"trace {summary['trace']}, figure {figure}"
               + (f", bag {bag}" if bag is not None else ""))
     return summary
+
+
+def _alpha(model: POMDP, policy: Path | None) -> AlphaVectors:
+    """POLICY's alpha vectors: read from ``policy``, or solved here by HSVI."""
+    if policy is not None:
+        from vigia.formats.alpha import read_alpha
+
+        return read_alpha(policy)
+    from vigia.sim.evaluation import POLICY_SECONDS
+    from vigia.solvers import solve
+
+    return solve(model, "hsvi", time_limit=POLICY_SECONDS).alpha

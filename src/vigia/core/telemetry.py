@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -79,4 +80,26 @@ class ActionOutcome:
     note: str = ""
 
 
-__all__ = ["NUMERIC_FIELDS", "ActionOutcome", "Telemetry", "path_length"]
+@dataclass(frozen=True)
+class StackReport:
+    """What a navigation stack says of itself, for navigators that read it rather than vigia's
+    monitors (Nav2's behavior tree reads its actions' error codes): the index of the task it is
+    on, and its typed failures since the last report as ``(server, code)``: ``server`` is
+    ``planner`` or ``controller``, ``code`` Nav2's error name (``NO_VALID_PATH``,
+    ``FAILED_TO_MAKE_PROGRESS``, ...)."""
+
+    task: int
+    failures: tuple[tuple[str, str], ...] = ()
+
+
+class ReportsStack(Protocol):
+    """An adapter whose stack reports itself (the bench's does; a Nav2 adapter would, from its
+    actions' results)."""
+
+    def stack_report(self) -> StackReport:
+        """The stack's report since the last call."""
+        ...
+
+
+__all__ = ["NUMERIC_FIELDS", "ActionOutcome", "ReportsStack", "StackReport", "Telemetry",
+           "path_length"]

@@ -108,6 +108,8 @@ class _Step:
 
     index: int
     action: str
+    #: The stack behavior run in place of ``action`` (see :attr:`Decision.command`), if any.
+    command: str | None
     #: The tick at which an FP step's period ends, or a recovery action's time limit.
     last_tick: int
     t_start: float
@@ -177,7 +179,7 @@ class Supervisor:
     def run(self, *, seed: int | None = None, duration: float | None = None) -> RunResult:
         """Supervise until the adapter has finished, ``duration`` seconds have passed, or the
         adapter fails; every sink gets the header, each step and the summary."""
-        cfg, model = self.config, self.model
+        cfg = self.config
         steps: list[StepRecord] = []
         belief = self.updater.start()
         active = list(self.monitors)
@@ -193,8 +195,7 @@ class Supervisor:
             self.decisor.reset()
             decision = self.decisor.decide(belief)
             self._emit("begin", self._header(seed, t0, belief, decision))
-            step = self._start(0, model.actions[decision.action], 0, t0, previous=None,
-                               active=active)
+            step = self._start(0, decision, 0, t0, previous=None, active=active)
             tick = 0
             while True:
                 tick += 1
@@ -217,8 +218,8 @@ class Supervisor:
                 if ended_by == "time_limit":
                     reason, message = StopReason.TIME_LIMIT, f"ran for {duration:g} s"
                     break
-                step = self._start(step.index + 1, model.actions[decision.action], tick,
-                                   t_now, previous=step.action, active=active)
+                step = self._start(step.index + 1, decision, tick, t_now,
+                                   previous=step.action, active=active)
         except _AdapterFailed as failure:
             reason, message = StopReason.ADAPTER_ERROR, str(failure)
         except KeyboardInterrupt:
@@ -245,16 +246,19 @@ class Supervisor:
         """The observation components whose monitors run during ``action``."""
         return self._observed[self.model.actions.index(action)]
 
-    def _start(self, index: int, action: str, tick: int, t: float, *, previous: str | None,
-               active: list[Monitor]) -> _Step:
-        limit = self.config.fp_step if action == self.nominal else self.config.timeout(action)
-        step = _Step(index, action, tick + self.config.ticks(limit), t)
+    def _start(self, index: int, decision: Decision, tick: int, t: float, *,
+               previous: str | None, active: list[Monitor]) -> _Step:
+        action = self.model.actions[decision.action]
+        command = decision.command if action != self.nominal else None
+        run = command or action
+        limit = self.config.fp_step if action == self.nominal else self.config.timeout(run)
+        step = _Step(index, action, command, tick + self.config.ticks(limit), t)
         if previous is not None:  # a run's start resets every monitor
             now, before = self._watching(action), self._watching(previous)
             for m in active:
                 if m.component in now and m.component not in before:
                     m.reset()
-        self._adapter("start", action)
+        self._adapter("start", run)
         return step
 
     def _advance(self, step: _Step, tick: int, new: list[Telemetry], active: list[Monitor],
@@ -273,7 +277,7 @@ class Supervisor:
         if tick >= step.last_tick:
             self._adapter("stop")
             return "timeout", ActionOutcome(
-                note=f"no outcome in {self.config.timeout(step.action):g} s")
+                note=f"no outcome in {self.config.timeout(step.command or step.action):g} s")
         return None, ActionOutcome()
 
     def _monitor(self, step: _Step, new: list[Telemetry], active: list[Monitor]) -> None:
@@ -314,7 +318,7 @@ class Supervisor:
         observation = "unobserved" if z is None else self.updater.observation_name(z)
         record = StepRecord(
             index=step.index, t_start=step.t_start, t_end=t, action=step.action,
-            ended_by=ended_by, outcome=frozenset(outcome.components),
+            command=step.command, ended_by=ended_by, outcome=frozenset(outcome.components),
             outcome_note=outcome.note, symptoms=tuple(step.symptoms.values()),
             observation=observation, top_states=self._top(belief),
             marginals=self.updater.marginals(belief),
