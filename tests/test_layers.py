@@ -34,6 +34,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("ros", "bench"),
     ("learn", "sweep"),
     ("plots",),
+    ("ros2",),
     ("testing", "fuzz"),
     ("cli",),
 )
@@ -44,7 +45,7 @@ SHIMS = {("vigia.model.robot", "vigia.formats.embedded"),
 #: The top-level tools that load each target's layers when it runs (a command, a fuzz target).
 LOADS_LATE = frozenset({"cli", "fuzz"})
 #: The packages that import an optional extra (vigia.extras): lower code may load them late.
-NEEDS_EXTRA = frozenset({"bench", "ros", "plots"})
+NEEDS_EXTRA = frozenset({"bench", "ros", "ros2", "plots"})
 LEVEL = {package: level for level, packages in enumerate(LAYERS) for package in packages}
 
 

@@ -28,15 +28,31 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from vigia.decision import solved_decisor
+from vigia.formats import load_model
+from vigia.monitors import build_monitors
+from vigia.monitors.config import read_config
 from vigia.monitors.geometry import MARGIN, distance_along, freer_side, point_ahead, wrap_angle
 from vigia.ros import messages as m
 from vigia.ros2.config import QoS, RosConfig
-from vigia.ros2.env import TYPES, rclpy, ros_type
-from vigia.supervisor import ActionOutcome, AdapterError, StepRecord, Telemetry
+from vigia.ros2.env import TYPES, rclpy, ros_type, shutdown, start
+from vigia.supervisor import (
+    ActionOutcome,
+    AdapterError,
+    JsonlTrace,
+    StepRecord,
+    StopReason,
+    Supervisor,
+    SupervisorConfig,
+    Telemetry,
+    read_trace,
+)
+from vigia.supervisor.loop import recoveries
 
 NAN = float("nan")
 #: Stamps travel in whole nanoseconds: a tick at 2.9000000000000004 s is reached at 2.9 s.
@@ -733,15 +749,6 @@ def supervise_live(*, ros_args: list[str], config_path: str | None = None,
     task has ended (a robot that reports its tasks), ``duration`` robot seconds or Ctrl-C; the
     run's summary (the keys of ``vigia run --json``); ``figure``: a PNG of the run as
     ``vigia replay`` draws it."""
-    from pathlib import Path
-
-    from vigia.decision import solved_decisor
-    from vigia.formats import load_model
-    from vigia.monitors import build_monitors
-    from vigia.monitors.config import read_config
-    from vigia.ros2.env import shutdown, start
-    from vigia.supervisor import JsonlTrace, StopReason, Supervisor, SupervisorConfig
-    from vigia.supervisor.loop import recoveries
 
     table, source = read_config(config_path)
     config = RosConfig.from_table(table, source)
@@ -772,8 +779,6 @@ def supervise_live(*, ros_args: list[str], config_path: str | None = None,
                 plot_replay(result, figure, f"vigia supervise --ros: {len(steps)} steps, "
                             f"{' '.join(recoveries(steps)) or 'no recovery'}")
         except KeyboardInterrupt:
-            from vigia.supervisor import read_trace
-
             records = read_trace(path)
             steps = [str(r["action"]) for r in records if r["kind"] == "step"]
             reason, message = StopReason.INTERRUPTED, "interrupted"
