@@ -32,7 +32,7 @@ import numpy as np
 
 from vigia.bench.behaviors import Behavior, Command
 from vigia.bench.scenario import Scenario
-from vigia.bench.world import REJOIN, BenchWorld
+from vigia.bench.world import BenchWorld
 from vigia.ros import messages as m
 from vigia.ros2.config import QoS, RosConfig
 from vigia.ros2.env import TYPES, ros_type
@@ -149,9 +149,9 @@ class BenchRobot:
         self._goals = [*self._goals[-9:], current]
         self.external = (0.0, 0.0, -math.inf)  # a new goal: Nav2 has the base again
         nav = self.world.nav
-        if self._replan or nav.path is None or nav.off_path() > REJOIN:
+        if self._replan or nav.path is None:  # the stack replans at 1 Hz by itself
             self._replan = False
-            if not nav.try_replan():
+            if not nav.try_replan(self.now):
                 current.status = ABORTED
                 self.world.stop()
                 self._publish_status()
@@ -177,7 +177,10 @@ class BenchRobot:
             ox, oy = info.origin.position.x, info.origin.position.y
             points = np.column_stack([ox + (cols + 0.5) * info.resolution,
                                       oy + (rows + 0.5) * info.resolution])
-            self.world.nav.planner.mark_points(points, 0.75 * info.resolution)
+            costmap = self.world.nav.costmap
+            mask = np.zeros(costmap.shape, dtype=bool)
+            mask[costmap.cells(points)] = True
+            costmap.mark(mask)
             self._replan = True
 
     def _on_initial_pose(self, msg: Any) -> None:
@@ -274,8 +277,7 @@ class BenchRobot:
         if self._help_at is not None and self.now >= self._help_at - 1e-9:
             self._help_at = None
             world.repair()
-            world.nav.localizer.relocalize(world.sim.pose)
-            world.nav.replan()
+            world.relocalize()  # the operator sets the pose; the stack plans anew
             self._publish_amcl(force=True)
             if self._help_done.service_is_ready():
                 self._help_future = self._help_done.call_async(
