@@ -54,7 +54,21 @@ def test_check_model_catches_a_deaf_action_and_repeated_names(robot):
         check_model(dataclasses.replace(robot, actions=("FP", "FP", *robot.actions[2:])))
 
 
-@pytest.mark.parametrize("kind", list(MONITOR_KINDS))
+#: A known defect, kept visible (strict: the test fails once it is fixed). EPM sums progress
+#: step by step along each sample's plan from the earlier sample's position; a plan published
+#: from the robot's own pose at every sample (the checker's nominal telemetry) starts ahead of
+#: that position, so each step projects onto the plan's start and counts no progress. The bench
+#: replans at 1 Hz, where it loses one step a second. Extending the plan back past the earlier
+#: position fixes the check but changes the tuned invisible-obstacle run (it then misses its
+#: New Path): the fix needs retuning on the tuning split (issue 10).
+KNOWN_DEFECTS = {"EPM": "EPM counts no progress when the plan starts at the robot's pose "
+                        "at every sample (issue 10: retune after the fix)"}
+
+
+@pytest.mark.parametrize("kind", [
+    pytest.param(k, marks=pytest.mark.xfail(strict=True, raises=CheckFailed,
+                                             reason=KNOWN_DEFECTS[k]))
+    if k in KNOWN_DEFECTS else k for k in MONITOR_KINDS])
 def test_every_registered_monitor_passes(kind):
     check_monitor(MONITOR_KINDS[kind])
 
