@@ -29,6 +29,7 @@ import tracemalloc
 from pathlib import Path
 
 import numpy as np
+from doctable import write_between
 
 from vigia.belief import BeliefUpdater
 from vigia.belief.engine import engine_for
@@ -282,12 +283,8 @@ def main() -> int:
     figure(rows, args.figure)
     print(f"figure written to {args.figure}", file=sys.stderr)
     if args.doc.is_file():
-        doc = args.doc.read_text(encoding="utf-8")
-        if BEGIN in doc and END in doc:
-            head, rest = doc.split(BEGIN, 1)
-            args.doc.write_text(f"{head}{BEGIN}\n{text}{footer}\n{END}{rest.split(END, 1)[1]}",
-                                encoding="utf-8")
-            print(f"table written into {args.doc}", file=sys.stderr)
+        write_between(args.doc, BEGIN, END, text + footer)
+        print(f"table written into {args.doc}", file=sys.stderr)
     return 0
 
 

@@ -25,6 +25,7 @@ import sys
 import time
 from pathlib import Path
 
+from doctable import write_between
 from tqdm import tqdm
 
 from vigia.bench.report import NAVIGATORS, Outcome, is_nominal, run_all, table
@@ -95,12 +96,8 @@ def main() -> int:
               f"{len(outcomes)} runs in {wall:.0f} s wall clock on {args.workers} workers.")
     print(text + footer)
     if not args.no_doc and args.doc.is_file():
-        doc = args.doc.read_text(encoding="utf-8")
-        if BEGIN in doc and END in doc:
-            head, rest = doc.split(BEGIN, 1)
-            args.doc.write_text(f"{head}{BEGIN}\n{text}{footer}\n{END}{rest.split(END, 1)[1]}",
-                                encoding="utf-8")
-            print(f"table written into {args.doc}", file=sys.stderr)
+        write_between(args.doc, BEGIN, END, text + footer)
+        print(f"table written into {args.doc}", file=sys.stderr)
     return 0
 
 

@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from doctable import write_between
 
 from vigia.ros import messages as m
 from vigia.ros2.env import TYPES, claim_domain, localhost_environment, ros_type, shutdown, start
@@ -162,11 +163,7 @@ def main() -> None:
             "| --- | --- | --- |\n" + "".join(f"| {a} | {b} | {c} |\n" for a, b, c in rows))
     print(text)
     if args.doc is not None:
-        doc = args.doc.read_text(encoding="utf-8")
-        if BEGIN in doc and END in doc:
-            head, rest = doc.split(BEGIN, 1)
-            args.doc.write_text(f"{head}{BEGIN}\n{text}{END}{rest.split(END, 1)[1]}",
-                                encoding="utf-8")
+        write_between(args.doc, BEGIN, END, text)
 
 
 if __name__ == "__main__":

@@ -35,6 +35,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from doctable import write_between
 from tqdm import tqdm
 
 from vigia.decision.alpha import AlphaVectorPolicy
@@ -159,12 +160,7 @@ def compare_table(args: argparse.Namespace) -> list[str]:
 
 
 def write_doc(doc: Path, lines: list[str]) -> None:
-    text = doc.read_text()
-    if BEGIN not in text or END not in text:
-        raise SystemExit(f"{doc}: no {BEGIN} ... {END} markers to write the table between")
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    doc.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
+    write_between(doc, BEGIN, END, "\n".join(lines))
 
 
 def sarsop_figures(corpus: Path) -> dict[str, dict[str, str]]:

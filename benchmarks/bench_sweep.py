@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
 import time
 from pathlib import Path
+
+from doctable import write_between
 
 from vigia.cli.sweep import sweep_path
 from vigia.sweep import read_spec, sweep, tasks_of
@@ -54,10 +55,7 @@ def main() -> int:
     text = "\n".join(lines)
     print(text)
     if not args.no_doc and DOC.is_file():
-        doc = DOC.read_text()
-        doc = re.sub(f"{re.escape(BEGIN)}.*?{re.escape(END)}", f"{BEGIN}\n{text}\n{END}", doc,
-                     flags=re.S)
-        DOC.write_text(doc)
+        write_between(DOC, BEGIN, END, text)
     return 0 if all(r[4] for r in rows) else 1
 
 
