@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from vigia.core.config import check_keys
 from vigia.core.io import parse_toml, read_text
 from vigia.errors import ConfigError, UnknownNameError, did_you_mean
 from vigia.formats.numbers import ModelNumber, model_numbers
@@ -134,7 +135,7 @@ def read_spec(path: str | Path) -> SweepSpec:
 
 def parse_spec(table: dict[str, Any], source: str = "<sweep>") -> SweepSpec:
     """A :class:`SweepSpec` from a parsed TOML table."""
-    _known(table, _KEYS, "")
+    check_keys(table, _KEYS, "the sweep file")
     target = _choice(table, "target", TARGETS, "evaluate")
     mode = _choice(table, "mode", MODES, "one-at-a-time")
     model = _get(table, "model", str, "robot")
@@ -149,7 +150,7 @@ def parse_spec(table: dict[str, Any], source: str = "<sweep>") -> SweepSpec:
     sections = {}
     for name, keys in _SECTION_KEYS.items():
         section = _get(table, name, dict, {})
-        _known(section, keys, f"{name}.")
+        check_keys(section, keys, f"[{name}]")
         sections[name] = section
     episodes = _int(sections["evaluate"], "episodes", 2000, low=2, where="evaluate.")
     starts = tuple(_strings(sections["evaluate"], "starts", ["nominal", "random"],
@@ -185,7 +186,7 @@ def _params(table: dict[str, Any], numbers: dict[str, ModelNumber], mode: str, t
         if not isinstance(entry, dict):
             raise ConfigError(f"{where} must be a table: {{ values = [...] }} or "
                               "{ scale = [low, high] }")
-        _known(entry, ("values", "scale"), f"{where}.")
+        check_keys(entry, ("values", "scale"), where)
         if ("values" in entry) == ("scale" in entry):
             raise ConfigError(f"{where} needs exactly one of 'values' and 'scale'")
         key = "values" if "values" in entry else "scale"
@@ -224,13 +225,6 @@ def _scaled(number: ModelNumber, factors: list[float]) -> Param:
     if number.is_probability:
         values = [min(v, 1.0) for v in values]
     return Param(number.name, tuple(values), scaled=True)
-
-
-def _known(table: dict[str, Any], keys: tuple[str, ...], where: str) -> None:
-    for key in table:
-        if key not in keys:
-            raise ConfigError(f"unknown key {where}{key}{did_you_mean(key, keys)}; known: "
-                              f"{', '.join(keys)}")
 
 
 def _get(table: dict[str, Any], key: str, kind: type, default: Any, where: str = "") -> Any:
