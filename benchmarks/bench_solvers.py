@@ -6,10 +6,11 @@ bound on the start belief's value is read at 30 s and at the end from the run's 
 it SARSOP's lower bound after 30 s and 60 s: run here, in the same session, where ``--sarsop``
 names a built ``pomdpsol`` (its ``--timeout`` counts CPU seconds too), else the 60 s figures of
 the corpus's ``sarsop-60s.tsv`` (measured on this machine) and no 30 s figure. ``--doc`` writes
-the table into docs/solvers.md between its markers. Files outside the corpus can be given by
-path (``--models path/to/cit.pomdp``).
+the table into docs/solvers.md between its markers. Files outside the corpus are added by path
+with ``--extra`` (docs/solvers.md's field rows: Cassandra's cit and fourth, not shipped here).
 
-    .venv/bin/python benchmarks/bench_solvers.py --sarsop /path/to/pomdpsol --doc docs/solvers.md
+    .venv/bin/python benchmarks/bench_solvers.py --sarsop /path/to/pomdpsol --doc docs/solvers.md \
+        --extra /tmp/field/cit.POMDP,/tmp/field/fourth.POMDP
     .venv/bin/python benchmarks/bench_solvers.py --simulate --models tiger-grid,hallway
     .venv/bin/python benchmarks/bench_solvers.py --kernel   # the sawtooth: numba vs numpy
 
@@ -104,6 +105,8 @@ def lower_at(found: PointBasedResult, seconds: float) -> float:
 
 def compare_table(args: argparse.Namespace) -> list[str]:
     names = args.models.split(",") if args.models else large_models(args.corpus)
+    names += [name for name in args.extra.split(",") if name]
+    load = os.getloadavg()[0]
     reference = sarsop_60s(args.corpus)
     checkpoints = (args.time_limit / 2, args.time_limit)
     # Every run's figures go to --cache as they come, so that a table can be finished later.
@@ -149,8 +152,8 @@ def compare_table(args: argparse.Namespace) -> list[str]:
                                  else "sarsop-60s.tsv (this machine; converged ones: index.tsv)")
         for t in checkpoints)
     lines = [f"CPU-second limits; HSVI2's lower bound at {checkpoints[0]:g} s read from its "
-             f"{checkpoints[1]:g} s run; {source}; load average "
-             f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end", "",
+             f"{checkpoints[1]:g} s run; {source}; load average {load:.1f} at the start, "
+             f"{os.getloadavg()[0]:.1f} at the end, on {os.cpu_count()} cores", "",
              "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     lines.append("")
@@ -277,6 +280,9 @@ def main() -> int:
     parser.add_argument("--models", default="",
                         help="comma-separated corpus names or .pomdp paths (default: every "
                              f"corpus file of {LARGE} states or more)")
+    parser.add_argument("--extra", default="",
+                        help="comma-separated .pomdp paths to add to the table (files not in "
+                             "the corpus)")
     parser.add_argument("--sarsop", type=Path, help="a built pomdpsol to run beside")
     parser.add_argument("--doc", type=Path, help="write the table into this markdown file")
     parser.add_argument("--cache", type=Path,

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -161,15 +161,22 @@ def _grown(array: np.ndarray, size: int) -> np.ndarray:
 class LowerBound:
     """Alpha vectors, grown by backups.
 
-    Indices stay fixed until :meth:`compact`, which drops the vectors that a later one dominates
-    everywhere. Nothing else is pruned: every vector's plan then continues with vectors of the
-    set (or better ones), so acting greedily by the set earns at least what it promises. The
-    vectors are also kept state-major, ``(S, N)``, so that the rows of a belief's support are
-    contiguous (a gather of columns cost about twice as much).
+    Every vector gets an id, in the order added, that it keeps: :meth:`values` can look at the
+    vectors added since a given id only (a belief whose best value is cached need not scan the
+    older ones again). :meth:`compact` drops the vectors that a later one dominates everywhere.
+    Nothing else is pruned: every vector's plan then continues with vectors of the set (or better
+    ones), so acting greedily by the set earns at least what it promises. The vectors are also
+    kept state-major, ``(S, N)``, so that the rows of a belief's support are contiguous (a gather
+    of columns cost about twice as much).
     """
 
-    def __init__(self, actions: np.ndarray, vectors: np.ndarray) -> None:
+    def __init__(self, actions: np.ndarray, vectors: np.ndarray,
+                 ids: np.ndarray | None = None) -> None:
         self.size = len(actions)
+        ids = np.arange(self.size) if ids is None else ids
+        #: The id the next vector gets.
+        self.next_id = int(ids[-1]) + 1 if self.size else 0
+        self._ids = _grown(np.array(ids, dtype=np.int64), 64)
         self._actions = _grown(np.array(actions, dtype=np.int64), 64)
         self._vectors = _grown(np.array(vectors, dtype=np.float64), 64)
         self._by_state = np.ascontiguousarray(self._vectors.T)
@@ -186,50 +193,72 @@ class LowerBound:
     def vectors(self) -> np.ndarray:
         return self._vectors[:self.size]
 
-    def values(self, beliefs: np.ndarray, support: np.ndarray | None = None
+    def values(self, beliefs: np.ndarray, support: np.ndarray | None = None, since: int = 0
                ) -> tuple[np.ndarray, np.ndarray]:
-        """Best value ``(K,)`` and winning vector ``(K,)`` for (unnormalized) beliefs ``(K, S)``,
-        or ``(K, len(support))`` with only the columns of the states in ``support``."""
+        """Best value ``(K,)`` and the id of the winning vector ``(K,)`` for (unnormalized)
+        beliefs ``(K, S)``, or ``(K, len(support))`` with only the columns of the states in
+        ``support``; among the vectors of id ``since`` or more only (``-inf`` and id -1 when
+        there are none)."""
         if support is None:
             support = np.flatnonzero(beliefs.any(axis=0))
             beliefs = beliefs[:, support]
-        scores = beliefs @ self._by_state[support, :self.size]
+        first = int(np.searchsorted(self._ids[:self.size], since))
+        if first == self.size:
+            return np.full(len(beliefs), -np.inf), np.full(len(beliefs), -1, dtype=np.int64)
+        scores = beliefs @ self._by_state[support, first:self.size]
         best = np.argmax(scores, axis=1)
-        return scores[np.arange(len(best)), best], best
+        return scores[np.arange(len(best)), best], self._ids[first + best]
+
+    def rows(self, ids: np.ndarray) -> np.ndarray:
+        """Where the vectors of ``ids`` are now, -1 for an id no longer in the set."""
+        ids = np.asarray(ids)
+        if self.size == 0:
+            return np.full(ids.shape, -1, dtype=np.int64)
+        rows = np.minimum(np.searchsorted(self._ids[:self.size], ids), max(self.size - 1, 0))
+        return np.where(self._ids[rows] == ids, rows, -1)
 
     def add(self, action: int, vector: np.ndarray) -> None:
         self._dropped[:self.size] |= np.all(self.vectors <= vector, axis=1)
         if self.size == len(self._actions):
-            self._actions, self._vectors, self._dropped = (
-                _grown(x, self.size + 1) for x in (self._actions, self._vectors, self._dropped))
+            self._ids, self._actions, self._vectors, self._dropped = (
+                _grown(x, self.size + 1)
+                for x in (self._ids, self._actions, self._vectors, self._dropped))
             self._by_state = np.ascontiguousarray(self._vectors.T)
+        self._ids[self.size] = self.next_id
         self._actions[self.size], self._vectors[self.size] = action, vector
         self._by_state[:, self.size] = vector
         self._dropped[self.size] = False
         self.size += 1
+        self.next_id += 1
 
     def compact(self) -> None:
-        """Remove the dominated vectors; the indices of the others change."""
+        """Remove the dominated vectors; the others keep their ids (their rows change)."""
         keep = np.flatnonzero(~self._dropped[:self.size])
         if len(keep) < self.size:
-            self.__init__(self.actions[keep], self.vectors[keep])  # type: ignore[misc]
+            next_id = self.next_id
+            self.__init__(self.actions[keep], self.vectors[keep],  # type: ignore[misc]
+                          self._ids[keep])
+            self.next_id = next_id
 
     def alpha(self) -> AlphaVectors:
         return AlphaVectors(self.actions.copy(), self.vectors.copy())
 
 
 @njit(cache=True)
-def _sawtooth_drop(queries, index, value_inv, ptr, coef, order, dead):  # pragma: no cover
-    """For each query ``q``: ``min(0, min_i coef_i * min_{s in supp b_i} q[s] / b_i[s])``.
+def _sawtooth_drop(queries, column, index, value_inv, ptr, coef, order, dead,
+                   start):  # pragma: no cover
+    """For each query ``q``: ``min(start_q, min_i coef_i * min_{s in supp b_i} q[s] / b_i[s])``.
 
-    Points come in ``order`` of ascending ``coef`` (the deepest first), so the scan stops at
-    the first point that cannot beat the best found; a point's entries come largest ``b_i[s]``
-    first, so its scan soon finds a ratio small enough to stop at. ``dead`` points are skipped.
+    ``q[s]`` is ``queries[k, column[s]]``, 0 where ``column[s]`` is -1 (a state outside the
+    queries' support). Points come in ``order`` of ascending ``coef`` (the deepest first), so the
+    scan stops at the first point that cannot beat the best found; a point's entries come
+    largest ``b_i[s]`` first, so its scan soon finds a ratio small enough to stop at. ``dead``
+    points are skipped.
     """
-    out = np.zeros(queries.shape[0])
+    out = np.empty(queries.shape[0])
     for k in range(queries.shape[0]):
         q = queries[k]
-        best = 0.0
+        best = start[k]
         for m in order:
             c = coef[m]
             if c >= best:
@@ -239,7 +268,8 @@ def _sawtooth_drop(queries, index, value_inv, ptr, coef, order, dead):  # pragma
             enough = best / c  # a ratio at or below this cannot beat ``best``
             ratio = np.inf
             for j in range(ptr[m], ptr[m + 1]):
-                x = q[index[j]] * value_inv[j]
+                col = column[index[j]]
+                x = 0.0 if col < 0 else q[col] * value_inv[j]
                 if x < ratio:
                     ratio = x
                     if ratio <= enough:
@@ -255,13 +285,18 @@ class UpperBound:
 
     ``U(b) = corner . b + min(0, min_i (v_i - corner . b_i) min_{s: b_i(s) > 0} b(s) / b_i(s))``;
     it is positively homogeneous, so unnormalized beliefs give ``P(z) U(b_z)`` directly. Points
-    are kept as CSR rows of ``1 / b_i(s)``, in buffers that grow by doubling.
+    are kept as CSR rows of ``1 / b_i(s)``, in buffers that grow by doubling; each has an id, in
+    the order added, so that :meth:`values` can scan only the points added since a belief's
+    cached bound was computed (a point only ever lowers the sawtooth).
     """
 
     def __init__(self, corner: np.ndarray) -> None:
         self.corner = np.asarray(corner, dtype=np.float64)
         self.size = 0
         self.nnz = 0
+        #: The id the next point gets.
+        self.next_id = 0
+        self._ids = np.zeros(64, dtype=np.int64)
         self._index = np.zeros(1024, dtype=np.int64)
         self._value_inv = np.zeros(1024)
         self._ptr = np.zeros(65, dtype=np.int64)
@@ -271,13 +306,28 @@ class UpperBound:
     def __len__(self) -> int:
         return self.size
 
-    def values(self, beliefs: np.ndarray, dead: np.ndarray | None = None) -> np.ndarray:
-        """``U`` at each row of ``beliefs (K, S)``, leaving out the ``dead`` points."""
+    def values(self, beliefs: np.ndarray, support: np.ndarray | None = None, since: int = 0,
+               bound: np.ndarray | None = None, dead: np.ndarray | None = None) -> np.ndarray:
+        """``U`` at each row of ``beliefs (K, S)`` (or ``(K, len(support))`` on the states of
+        ``support``), from the points of id ``since`` or more only, and no higher than
+        ``bound (K,)`` (a cached upper bound at the same beliefs), leaving out ``dead`` points."""
+        if support is None:
+            support = np.flatnonzero(beliefs.any(axis=0))
+            beliefs = beliefs[:, support]
+        beliefs = np.ascontiguousarray(beliefs)
+        base = beliefs @ self.corner[support]
+        start = np.zeros(len(beliefs)) if bound is None else np.minimum(0.0, bound - base)
+        order = self.order
+        if since > 0:
+            first = int(np.searchsorted(self._ids[:self.size], since))
+            order = order[order >= first]
         if dead is None:
             dead = np.zeros(self.size, dtype=np.bool_)
-        drop = _sawtooth_drop(beliefs, self._index, self._value_inv, self._ptr,
-                              self._coef[:self.size], self.order, dead)
-        return beliefs @ self.corner + drop
+        column = np.full(len(self.corner), -1, dtype=np.int64)
+        column[support] = np.arange(len(support))
+        drop = _sawtooth_drop(beliefs, column, self._index, self._value_inv, self._ptr,
+                              self._coef[:self.size], order, dead, start)
+        return base + drop
 
     def add(self, belief: np.ndarray, value: float) -> None:
         support = np.flatnonzero(belief)
@@ -285,32 +335,38 @@ class UpperBound:
         end = self.nnz + len(support)
         self._index, self._value_inv = _grown(self._index, end), _grown(self._value_inv, end)
         self._ptr, self._coef = _grown(self._ptr, self.size + 2), _grown(self._coef, self.size + 1)
+        self._ids = _grown(self._ids, self.size + 1)
         self._index[self.nnz:end] = support
-        self._value_inv[self.nnz:end] = 1.0 / belief[support]
+        # A denormal weight's inverse overflows: a smaller factor only loosens the bound.
+        self._value_inv[self.nnz:end] = 1.0 / np.maximum(belief[support], 1e-300)
         coef = value - belief @ self.corner
         self._coef[self.size] = coef
+        self._ids[self.size] = self.next_id
         self.order = np.insert(self.order, np.searchsorted(self._coef[self.order], coef),
                                self.size)
         self.size += 1
+        self.next_id += 1
         self.nnz = end
         self._ptr[self.size] = end
 
     def prune(self) -> None:
-        """Drop the points that the other points already bound as tightly at their own belief."""
+        """Drop the points that the other points already bound as tightly at their own belief;
+        the others keep their ids."""
         dead = np.zeros(self.size, dtype=np.bool_)
-        query = np.zeros((1, len(self.corner)))
         for m in range(self.size):
             lo, hi = self._ptr[m], self._ptr[m + 1]
-            query[0, self._index[lo:hi]] = 1.0 / self._value_inv[lo:hi]
+            support = self._index[lo:hi]
+            query = 1.0 / self._value_inv[lo:hi][None]
             dead[m] = True
-            dead[m] = self.values(query, dead)[0] <= query[0] @ self.corner + self._coef[m]
-            query[0, self._index[lo:hi]] = 0.0
+            dead[m] = (self.values(query, support, dead=dead)[0]
+                       <= query[0] @ self.corner[support] + self._coef[m])
         sizes = np.diff(self._ptr[:self.size + 1])
         entries = np.repeat(~dead, sizes)
         self._index = self._index[:self.nnz][entries]
         self._value_inv = self._value_inv[:self.nnz][entries]
         self._ptr = np.concatenate([[0], np.cumsum(sizes[~dead])])
         self._coef = self._coef[:self.size][~dead]
+        self._ids = self._ids[:self.size][~dead]
         self.size, self.nnz = len(self._coef), len(self._index)
         self.order = np.argsort(self._coef, kind="stable")
 
@@ -353,28 +409,33 @@ def informed_upper_bound(dyn: Dynamics, q_mdp: np.ndarray, seconds: float) -> np
     return q.max(axis=0)
 
 
-@dataclass
+@dataclass(eq=False)
 class _Node:
-    """A belief with the bounds of its successors as last computed: each still valid later.
+    """A belief of the search, with the bounds of its successors as last computed.
 
-    ``joint[a, z]`` is the successor ``b_z`` times ``prob[a, z] = P(z | b, a)`` on the states
-    ``reach``; ``low``/``high`` are ``P(z) L(b_z)`` and ``P(z) U(b_z)``, ``best`` the vectors
-    behind ``low``.
+    ``low[a, z]``/``high[a, z]`` are ``P(z) L(b_z)`` and ``P(z) U(b_z)`` for the successor
+    ``b_z`` of action ``a``, ``best`` the ids of the vectors behind ``low``; they take into
+    account the vectors and points of ids below ``low_since`` and ``high_since``: a later look
+    scans only the ones added since (each cached bound stays valid). ``children`` are the nodes
+    a trial has walked to, kept for the next trials.
     """
 
-    belief: np.ndarray
-    reach: np.ndarray
-    joint: np.ndarray
+    support: np.ndarray
+    weights: np.ndarray
+    size: int
     prob: np.ndarray
     immediate: np.ndarray
     low: np.ndarray
     high: np.ndarray
     best: np.ndarray
+    low_since: int = 0
+    high_since: int = 0
+    children: dict[tuple[int, int], _Node] = field(default_factory=dict)
 
-    def successor(self, a: int, z: int) -> np.ndarray:
-        """The unnormalized successor ``P(z) b_z`` over all states."""
-        out = np.zeros(len(self.belief))
-        out[self.reach] = self.joint[a, z]
+    @property
+    def belief(self) -> np.ndarray:
+        out = np.zeros(self.size)
+        out[self.support] = self.weights
         return out
 
 
@@ -386,80 +447,115 @@ class _Backups:
         self.lower = lower
         self.upper = upper
 
+    def node(self, belief: np.ndarray) -> _Node:
+        """A node at ``belief``, its successors not looked at yet."""
+        A, Z = self.dyn.num_actions, self.dyn.num_observations
+        support = np.flatnonzero(belief)
+        return _Node(support, belief[support], len(belief), np.zeros((A, Z)),
+                     self.dyn.R[:, support] @ belief[support], np.full((A, Z), -np.inf),
+                     np.full((A, Z), np.inf), np.full((A, Z), -1, dtype=np.int64))
+
     def expand(self, belief: np.ndarray) -> _Node:
-        """Evaluate both bounds at every successor of ``belief``."""
-        reach, joint = self.dyn.successors(belief)
-        A, Z, _ = joint.shape
-        flat = joint.reshape(A * Z, -1)
+        """A node at ``belief`` with both bounds evaluated at every successor."""
+        node = self.node(belief)
+        self.look(node)
+        return node
+
+    def look(self, node: _Node, successors: tuple[np.ndarray, np.ndarray] | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """Bring the node's successor bounds up to date with the vectors and points added since
+        its last look; returns its successors ``(reach, joint)`` (:meth:`Dynamics.successors`),
+        which can be given again to the next look."""
+        reach, joint = successors or self.dyn.successors(node.belief)
+        A, Z, K = joint.shape
+        flat = joint.reshape(A * Z, K)
         prob = flat.sum(axis=1)
+        node.prob = prob.reshape(A, Z)
         live = np.flatnonzero(prob > 0.0)
-        low, high = np.zeros(A * Z), np.zeros(A * Z)
-        best = np.zeros(A * Z, dtype=np.int64)
-        low[live], best[live] = self.lower.values(flat[live], reach)
-        queries = np.zeros((len(live), len(belief)))
-        queries[:, reach] = flat[live]
-        high[live] = self.upper.values(queries)
-        return _Node(belief, reach, joint, prob.reshape(A, Z), self.dyn.R @ belief,
-                     low.reshape(A, Z), high.reshape(A, Z), best.reshape(A, Z))
+        low, best, high = node.low.reshape(-1), node.best.reshape(-1), node.high.reshape(-1)
+        if self.lower.next_id > node.low_since:
+            new, ids = self.lower.values(flat[live], reach, since=node.low_since)
+            better = new >= low[live]
+            low[live[better]], best[live[better]] = new[better], ids[better]
+            lost = live[self.lower.rows(best[live]) < 0]
+            if len(lost):  # a cached vector was dominated and dropped: look at all again
+                low[lost], best[lost] = self.lower.values(flat[lost], reach)
+            node.low_since = self.lower.next_id
+        if self.upper.next_id > node.high_since or np.isinf(high[live]).any():
+            high[live] = self.upper.values(flat[live], reach, since=node.high_since,
+                                           bound=np.minimum(high[live], np.finfo(float).max))
+            node.high_since = self.upper.next_id
+        return reach, joint
+
+    def child(self, node: _Node, a: int, z: int, reach: np.ndarray,
+              joint: np.ndarray) -> _Node:
+        """The node's successor ``(a, z)`` (from its ``look``'s ``reach, joint``), made on the
+        first walk there and kept."""
+        found = node.children.get((a, z))
+        if found is None:
+            belief = np.zeros(node.size)
+            belief[reach] = joint[a, z] / node.prob[a, z]
+            found = node.children[a, z] = self.node(belief)
+        return found
 
     def q_values(self, node: _Node) -> tuple[np.ndarray, np.ndarray]:
         """The lower and upper Q values ``(A,)`` at the node."""
         gamma = self.dyn.discount
-        return (node.immediate + gamma * node.low.sum(axis=1),
-                node.immediate + gamma * node.high.sum(axis=1))
-
-    def refresh(self, node: _Node, a: int, z: int) -> None:
-        """Re-evaluate the node's successor ``(a, z)``, whose bounds have just been backed up."""
-        successor = node.successor(a, z)[None]
-        (low,), (best,) = self.lower.values(successor)
-        if low > node.low[a, z]:
-            node.low[a, z], node.best[a, z] = low, best
-        node.high[a, z] = min(node.high[a, z], self.upper.values(successor)[0])
+        low = np.where(node.prob > 0.0, node.low, 0.0)
+        high = np.where(node.prob > 0.0, node.high, 0.0)
+        return (node.immediate + gamma * low.sum(axis=1),
+                node.immediate + gamma * high.sum(axis=1))
 
     def backup(self, node: _Node) -> tuple[int, np.ndarray]:
         """The lower bound's backed-up vector at the node (with its action); the upper bound
         gets its backed-up value there as a new point where that is tighter."""
         q_low, q_high = self.q_values(node)
         value = float(q_high.max())
-        if value < self.upper.values(node.belief[None])[0] - 1e-12:
-            self.upper.add(node.belief, value)
+        belief = node.belief
+        if value < self.upper.values(node.weights[None], node.support)[0] - 1e-12:
+            self.upper.add(belief, value)
         a = int(np.argmax(q_low))
-        future = np.einsum("zs,zs->s", self.dyn.O[a], self.lower.vectors[node.best[a]])
+        # An observation that cannot follow may continue with any vector of the set.
+        rows = np.maximum(self.lower.rows(node.best[a]), 0)
+        future = np.einsum("zs,zs->s", self.dyn.O[a], self.lower.vectors[rows])
         return a, self.dyn.backup_vector(a, future)
 
     def update(self, node: _Node) -> None:
         """Back up both bounds at the node."""
         a, vector = self.backup(node)
-        if vector @ node.belief > self.lower.values(node.belief[None])[0][0] + 1e-12:
+        if (vector[node.support] @ node.weights
+                > self.lower.values(node.weights[None], node.support)[0][0] + 1e-12):
             self.lower.add(a, vector)
 
 
-def _hsvi_trial(run: _Backups, start: np.ndarray, epsilon: float, deadline: float) -> None:
-    """Walk down from ``start`` while the weighted excess gap is positive; back up on return.
+def _hsvi_trial(run: _Backups, root: _Node, epsilon: float, deadline: float) -> None:
+    """Walk down from ``root`` while the weighted excess gap is positive; back up on return.
 
     At depth ``t`` the walk takes the action with the best upper Q and the observation ``z``
     that maximizes ``P(z) (U(b_z) - L(b_z)) - P(z) epsilon / gamma^t``. On the way back each
-    node re-evaluates only the successor the walk took; the others keep their earlier (valid)
-    bounds.
+    node looks again at its successors (only the vectors and points the walk below added) and
+    is backed up.
     """
-    path: list[tuple[_Node, int, int]] = []
-    node = run.expand(start)
+    path: list[tuple[_Node, tuple[np.ndarray, np.ndarray]]] = []
+    node = root
+    reach, joint = run.look(node)
     threshold = epsilon
     while cpu_seconds() < deadline:
         a = int(np.argmax(run.q_values(node)[1]))
         prob = node.prob[a]
         threshold /= run.dyn.discount
-        excess = node.high[a] - node.low[a] - prob * threshold
+        excess = np.where(prob > 0.0, node.high[a] - node.low[a] - prob * threshold, -np.inf)
         z = int(np.argmax(excess))
         if excess[z] <= 0.0:
             break
-        path.append((node, a, z))
-        node = run.expand(node.successor(a, z) / prob[z])
+        path.append((node, (reach, joint)))
+        node = run.child(node, a, z, reach, joint)
+        reach, joint = run.look(node)
     run.update(node)
-    for parent, a, z in reversed(path):
+    for parent, successors in reversed(path):
         if cpu_seconds() > deadline:  # a very deep walk (discount near 1) is cut short
             break
-        run.refresh(parent, a, z)
+        run.look(parent, successors)
         run.update(parent)
 
 
@@ -493,6 +589,7 @@ def _perseus_stage(run: _Backups, beliefs: np.ndarray, rng: np.random.Generator,
     """
     old = run.lower
     target, best_old = old.values(beliefs)
+    best_old = old.rows(best_old)
     target -= 1e-9 * (1.0 + np.abs(target))  # the same dot products, summed in another order
     new = LowerBound(np.zeros(0, dtype=np.int64), np.zeros((0, beliefs.shape[1])))
     reached = np.full(len(beliefs), -np.inf)
@@ -513,9 +610,17 @@ def _perseus_stage(run: _Backups, beliefs: np.ndarray, rng: np.random.Generator,
     run.backup(run.expand(beliefs[0]))
 
 
-def _run_hsvi(run: _Backups, start: np.ndarray, rng: np.random.Generator,
-              deadline: float, gap: float) -> None:
-    _hsvi_trial(run, start, 0.5 * gap, deadline)
+class _HsviRun:
+    """HSVI2's state between trials: the tree of beliefs walked to, from the start belief."""
+
+    def __init__(self) -> None:
+        self.root: _Node | None = None
+
+    def __call__(self, run: _Backups, start: np.ndarray, rng: np.random.Generator,
+                 deadline: float, gap: float) -> None:
+        if self.root is None:
+            self.root = run.node(start)
+        _hsvi_trial(run, self.root, 0.5 * gap, deadline)
 
 
 class _PerseusRun:
@@ -534,7 +639,7 @@ class _PerseusRun:
 
 #: The solvers by name; each makes one step of progress (a trial, a stage) per call.
 SOLVERS: dict[str, Callable[[], Callable[..., None]]] = {
-    "hsvi": lambda: _run_hsvi,
+    "hsvi": _HsviRun,
     "perseus": _PerseusRun,
 }
 
