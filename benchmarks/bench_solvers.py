@@ -106,11 +106,11 @@ def lower_at(found: PointBasedResult, seconds: float) -> float:
 def compare_table(args: argparse.Namespace) -> list[str]:
     names = args.models.split(",") if args.models else large_models(args.corpus)
     names += [name for name in args.extra.split(",") if name]
-    load = os.getloadavg()[0]
     reference = sarsop_60s(args.corpus)
     checkpoints = (args.time_limit / 2, args.time_limit)
     # Every run's figures go to --cache as they come, so that a table can be finished later.
     done = json.loads(args.cache.read_text()) if args.cache and args.cache.exists() else {}
+    loads = done.setdefault("loads", [])  # the load average after each run, for the table
     for name in tqdm(names, desc="HSVI2", file=sys.stderr):
         path = model_path(name, args.corpus)
         key = f"hsvi {path.stem} {args.time_limit:g}"
@@ -120,6 +120,7 @@ def compare_table(args: argparse.Namespace) -> list[str]:
             done[key] = {"lower": [lower_at(found, t) for t in checkpoints],
                          "upper": found.upper, "states": model.num_states,
                          "observations": model.num_observations}
+            loads.append(os.getloadavg()[0])
             if args.cache:
                 args.cache.write_text(json.dumps(done, indent=1))
     for name in tqdm(names if args.sarsop else (), desc="SARSOP", file=sys.stderr):
@@ -128,6 +129,7 @@ def compare_table(args: argparse.Namespace) -> list[str]:
             key = f"sarsop {path.stem} {t:g}"
             if key not in done:
                 done[key] = run_sarsop(args.sarsop, path, t)[0]
+                loads.append(os.getloadavg()[0])
                 if args.cache:
                     args.cache.write_text(json.dumps(done, indent=1))
     header = ("model", "states", "obs", *(f"HSVI2 {t:g} s" for t in checkpoints),
@@ -152,8 +154,8 @@ def compare_table(args: argparse.Namespace) -> list[str]:
                                  else "sarsop-60s.tsv (this machine; converged ones: index.tsv)")
         for t in checkpoints)
     lines = [f"CPU-second limits; HSVI2's lower bound at {checkpoints[0]:g} s read from its "
-             f"{checkpoints[1]:g} s run; {source}; load average {load:.1f} at the start, "
-             f"{os.getloadavg()[0]:.1f} at the end, on {os.cpu_count()} cores", "",
+             f"{checkpoints[1]:g} s run; {source}; load average {min(loads, default=0):.1f} "
+             f"to {max(loads, default=0):.1f} after the runs, on {os.cpu_count()} cores", "",
              "| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     lines.append("")

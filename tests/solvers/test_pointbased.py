@@ -171,3 +171,84 @@ def test_the_time_limit_counts_cpu_seconds_of_the_process(corpus_dir) -> None:
     assert 1.0 <= found.seconds <= cpu <= 1.0 + 0.5
     assert found.history[-1].seconds == pytest.approx(found.seconds, abs=0.05)
     assert wall >= found.seconds + 0.01 * len(naps) - 0.05  # the naps were not counted
+
+
+def brute_sawtooth(corner, points, values, belief) -> float:
+    """The sawtooth at ``belief`` straight from its formula, over every point."""
+    with np.errstate(over="ignore"):  # a denormal weight's ratio is inf: never the least
+        drops = [(v - corner @ p) * min(belief[s] / p[s] for s in np.flatnonzero(p))
+                 for p, v in zip(points, values, strict=True)]
+    return float(corner @ belief + min(0.0, *drops))
+
+
+def test_the_sawtooth_from_new_points_and_a_cached_bound_is_the_full_one() -> None:
+    rng = np.random.default_rng(3)
+    corner = rng.uniform(5, 10, size=6)
+    upper = pointbased.UpperBound(corner)
+    points = rng.dirichlet(np.full(6, 0.3), size=40)
+    points[0, 0] = 1e-320  # a denormal weight: its inverse would overflow
+    points[0] /= points[0].sum()
+    values = points @ corner - rng.uniform(0, 3, size=40)
+    queries = rng.dirichlet(np.ones(6), size=8) * rng.uniform(0.1, 1.0, size=(8, 1))
+    support = np.array([0, 2, 3, 4, 5])  # state 1 left out: the queries' zero there
+    queries[:, 1] = 0.0
+    for p, v in zip(points[:25], values[:25], strict=True):
+        upper.add(p, v)
+    cached = upper.values(queries)
+    since = upper.next_id
+    for p, v in zip(points[25:], values[25:], strict=True):
+        upper.add(p, v)
+    full = [brute_sawtooth(corner, points, values, q) for q in queries]
+    assert np.allclose(upper.values(queries[:, support], support, since=since, bound=cached),
+                       full, rtol=0, atol=1e-12)
+    assert np.all(np.isfinite(upper.values(queries)))
+
+
+def test_lower_bound_ids_survive_compaction() -> None:
+    lower = pointbased.LowerBound(np.array([0, 1]), np.array([[0.0, 1.0], [1.0, 0.0]]))
+    lower.add(2, np.array([2.0, 2.0]))  # dominates both
+    lower.add(0, np.array([3.0, -1.0]))
+    lower.compact()
+    assert len(lower) == 2 and list(lower.rows(np.array([0, 1, 2, 3]))) == [-1, -1, 0, 1]
+    value, ids = lower.values(np.array([[1.0, 0.0], [0.0, 1.0]]), since=3)
+    assert list(value) == [3.0, -1.0] and list(ids) == [3, 3]
+    value, ids = lower.values(np.array([[0.5, 0.5]]), since=4)
+    assert value[0] == -np.inf and ids[0] == -1
+
+
+def test_cached_successor_bounds_match_a_fresh_evaluation(corpus_dir) -> None:
+    """After a run, every node of the kept tree, looked at again, has the successor bounds
+    that evaluating its belief from scratch on the final bounds gives."""
+    model = read_pomdp(corpus_dir / "hallway.pomdp")
+    dyn = pointbased.Dynamics(model)
+    mdp = pointbased.value_iteration(model)
+    run = pointbased._Backups(dyn, pointbased.blind_lower_bound(dyn, 1.0), pointbased.UpperBound(
+        pointbased.informed_upper_bound(dyn, mdp.Q + mdp.error_bound, 1.0)))
+    search = pointbased._HsviRun()
+    for _ in range(15):
+        search(run, model.start, np.random.default_rng(0), np.inf, 0.5)
+        run.lower.compact()
+    nodes, stack = [], [search.root]
+    while stack:
+        nodes.append(stack.pop())
+        stack.extend(nodes[-1].children.values())
+    assert len(nodes) > 50
+    for node in nodes[::5]:
+        run.look(node)
+        fresh = run.expand(node.belief)
+        live = node.prob > 0
+        assert np.allclose(node.low[live], fresh.low[live], rtol=0, atol=1e-12)
+        assert np.allclose(node.high[live], fresh.high[live], rtol=0, atol=1e-12)
+
+
+def test_a_tree_past_its_memory_budget_is_dropped_and_the_bounds_hold(corpus_dir,
+                                                                     monkeypatch) -> None:
+    monkeypatch.setattr(pointbased, "TREE_BYTES", 2_000)  # a few nodes
+    searches: list = []
+    real = pointbased.SOLVERS["hsvi"]
+    monkeypatch.setitem(pointbased.SOLVERS, "hsvi", lambda: searches.append(real()) or searches[-1])
+    model = read_pomdp(corpus_dir / "1d.pomdp")
+    low, high = exact_bracket(model, 60)
+    found = solve(model, time_limit=20, precision=1e-4)
+    assert searches[0].dropped > 0
+    assert found.converged and found.lower <= high + 1e-9 and found.upper >= low - 1e-9

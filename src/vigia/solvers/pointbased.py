@@ -58,6 +58,9 @@ PERSEUS_BELIEFS = 1000
 PRUNE_GROWTH = 2
 #: Below this fraction of non-zero entries, transition matrices are used in CSR form.
 SPARSE_DENSITY = 0.05
+#: HSVI2's tree of beliefs is dropped (and grown again from the start belief) past this many
+#: bytes: it is a cache of successor bounds, the bounds themselves stay.
+TREE_BYTES = 256 * 2**20
 
 
 @dataclass(frozen=True)
@@ -446,11 +449,14 @@ class _Backups:
         self.dyn = dyn
         self.lower = lower
         self.upper = upper
+        #: About how many bytes the nodes made so far hold.
+        self.node_bytes = 0
 
     def node(self, belief: np.ndarray) -> _Node:
         """A node at ``belief``, its successors not looked at yet."""
         A, Z = self.dyn.num_actions, self.dyn.num_observations
         support = np.flatnonzero(belief)
+        self.node_bytes += 32 * A * Z + 16 * len(support) + 400
         return _Node(support, belief[support], len(belief), np.zeros((A, Z)),
                      self.dyn.R[:, support] @ belief[support], np.full((A, Z), -np.inf),
                      np.full((A, Z), np.inf), np.full((A, Z), -1, dtype=np.int64))
@@ -615,9 +621,12 @@ class _HsviRun:
 
     def __init__(self) -> None:
         self.root: _Node | None = None
+        self.dropped = 0
 
     def __call__(self, run: _Backups, start: np.ndarray, rng: np.random.Generator,
                  deadline: float, gap: float) -> None:
+        if run.node_bytes > TREE_BYTES:
+            self.root, run.node_bytes, self.dropped = None, 0, self.dropped + 1
         if self.root is None:
             self.root = run.node(start)
         _hsvi_trial(run, self.root, 0.5 * gap, deadline)
