@@ -7,7 +7,10 @@ process started here is killed when the test ends, whatever happened.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import signal
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
@@ -30,6 +33,11 @@ def ros_env(tmp_path: Path) -> Iterator[dict[str, str]]:
         lock.close()
 
 
+#: Wall seconds a process of the pair may take to start (imports, middleware, discovery) on a
+#: loaded machine; the robot holds its clock at 0 that long for the supervisor's first decision.
+STARTUP = 120.0
+
+
 @dataclass
 class Pair:
     robot: subprocess.Popen[str]
@@ -38,14 +46,27 @@ class Pair:
 
     def finish(self, timeout: float) -> dict[str, object]:
         """The supervisor's JSON summary once it exits (within ``timeout`` wall seconds)."""
-        out, err = self.supervisor.communicate(timeout=timeout)
+        try:
+            out, err = self.supervisor.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            kill(self.supervisor)
+            out, err = self.supervisor.communicate(timeout=30)
+            raise AssertionError(f"the supervisor did not end in {timeout:g} s; its stderr:\n"
+                                 f"{err[-3000:]}\nthe robot's:\n{self.robot_stderr()}") from None
         if not out.strip():
-            if self.robot.poll() is None:
-                self.robot.kill()
-            robot_err = self.robot.communicate(timeout=30)[1]
             raise AssertionError(f"the supervisor printed nothing; its stderr:\n{err[-3000:]}\n"
-                                 f"the robot's:\n{robot_err[-3000:]}")
+                                 f"the robot's:\n{self.robot_stderr()}")
         return json.loads(out)
+
+    def robot_report(self, timeout: float = 30.0) -> dict[str, object]:
+        """The robot's final task report (``--json``), once it exits."""
+        out, err = self.robot.communicate(timeout=timeout)
+        assert out.strip(), f"the robot printed nothing; its stderr:\n{err[-3000:]}"
+        return json.loads(out)
+
+    def robot_stderr(self) -> str:
+        kill(self.robot)
+        return self.robot.communicate(timeout=30)[1][-3000:]
 
     def steps(self) -> int:
         if not self.trace.exists():
@@ -53,24 +74,34 @@ class Pair:
         return sum('"kind": "step"' in line for line in self.trace.read_text().splitlines())
 
 
+def kill(proc: subprocess.Popen[str]) -> None:
+    """SIGKILL to ``proc``'s process group (it was started in a session of its own, so this
+    reaches whatever it started too)."""
+    if proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):  # it ended just now
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
 @pytest.fixture
 def start_pair(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[..., Pair]]:
-    """``start_pair(scenario)``: the bench's robot (in lockstep, as fast as it goes) and a
-    supervisor, started in this test's domain; both are killed when the test ends."""
+    """``start_pair(scenario, robot_timeout=S)``: the bench's robot (in lockstep, as fast as it
+    goes) and a supervisor (on its /clock, the robot gone after ``robot_timeout`` wall seconds
+    without a message), each in a process group of its own in this test's domain; both groups
+    are killed when the test ends, whatever happened."""
     started: list[Pair] = []
 
-    def start(scenario: str, *, seed: int = 0) -> Pair:
+    def start(scenario: str, *, seed: int = 0, robot_timeout: float = 3.0) -> Pair:
         trace = tmp_path / "trace.jsonl"
-        config = tmp_path / "vigia.toml"  # a busy machine starts the robot slowly
-        config.write_text("[ros.timeouts]\nstartup = 180.0\n")
+        config = tmp_path / "vigia.toml"
+        config.write_text(f"[ros.timeouts]\nstartup = {STARTUP}\nrobot = {robot_timeout}\n")
+        common = dict(env=ros_env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                      start_new_session=True)
         robot = subprocess.Popen(
             [*VIGIA, "bench", "serve", "--ros", scenario, "--seed", str(seed), "--rate", "0",
-             "--lockstep", "--wait", "180", "--json"],
-            env=ros_env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+             "--lockstep", "--wait", str(STARTUP), "--json"], **common)  # type: ignore[call-overload]
         supervisor = subprocess.Popen(
             [*VIGIA, "supervise", "--ros", "--json", "--trace", str(trace), "--config",
-             str(config), "--ros-args", "-p", "use_sim_time:=true"],
-            env=ros_env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+             str(config), "--ros-args", "-p", "use_sim_time:=true"], **common)  # type: ignore[call-overload]
         started.append(Pair(robot, supervisor, trace))
         return started[-1]
 
@@ -79,6 +110,5 @@ def start_pair(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[...
     finally:
         for pair in started:
             for proc in (pair.supervisor, pair.robot):
-                if proc.poll() is None:
-                    proc.kill()
+                kill(proc)
                 proc.communicate(timeout=30)

@@ -4,7 +4,6 @@ that never comes. Each wait is bounded; each fault has a typed outcome; the trac
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -26,9 +25,8 @@ from vigia.ros2.node import (
 )
 from vigia.supervisor import JsonlTrace, StopReason, Supervisor, Telemetry, read_trace
 
-#: Not yet seen passing in their final form on the session's overloaded machine: opt in.
-pytestmark = pytest.mark.skipif(os.environ.get("VIGIA_DDS_TESTS") != "1",
-                                reason="DDS process tests: set VIGIA_DDS_TESTS=1 to run them")
+#: With the two-process tests, on one xdist worker (``--dist loadgroup``).
+pytestmark = pytest.mark.xdist_group("dds")
 CONFIG = RosConfig(timeouts=Timeouts(robot=3.0, startup=30.0, settle=0.2))
 #: What the scripted robot does at robot time t: the odometry stamp to send (None: none).
 Script = Callable[[float], float | None]
@@ -152,7 +150,7 @@ def test_silent_odometry_degrades_to_a_predicted_belief_and_late_samples_are_cou
         return t
 
     result, _, records = supervise(ScriptedRobot(domain, 200, odom=odom), duration=12.0)
-    assert result.reason is StopReason.TIME_LIMIT
+    assert result.reason is StopReason.TIME_LIMIT, result.message
     predicted = [s for s in result.steps if any("only predicted" in e for e in s.events)]
     assert predicted and all(s.t_start < 8.5 and s.t_end > 4.0 for s in predicted)
     assert any(v.get("out_of_order") for v in result.ignored.values()), result.ignored

@@ -24,8 +24,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
                        help="simulated seconds per wall second (default 1: real time; 0: as "
                        "fast as it can)")
     serve.add_argument("--lockstep", action="store_true",
-                       help="never step past the time the supervisor's tick waits for (its "
-                       "heartbeat); without one for timeouts.robot s it runs on alone")
+                       help="a bench-only mode (a real Nav2 robot does not wait): never step "
+                       "past the time the supervisor's tick waits for (its heartbeat), so a "
+                       "loaded machine slows the run without changing it")
+    serve.add_argument("--lockstep-timeout", type=float, default=30.0, metavar="S",
+                       help="in lockstep, wait at most S wall seconds a step for the heartbeat; "
+                       "after three such silences the supervisor is gone and the robot runs on "
+                       "alone (default 30)")
     serve.add_argument("--wait", type=float, default=0.0, metavar="S",
                        help="hold the clock at 0 until the supervisor's first decision, at most "
                        "S wall seconds (default 0: start at once)")
@@ -42,15 +47,16 @@ def run(args: argparse.Namespace) -> int:
     from vigia.ros2.env import shutdown, start
     from vigia.ros2.robot import BenchRobot
 
-    for name in ("rate", "wait", "linger"):
+    for name in ("rate", "wait", "linger", "lockstep_timeout"):
         if not getattr(args, name) >= 0:
-            raise VigiaError(f"--{name} must be a number >= 0, got {getattr(args, name)}")
+            raise VigiaError(f"--{name.replace('_', '-')} must be a number >= 0, got "
+                             f"{getattr(args, name)}")
     scenario = load_scenario(args.scenario)
     config = RosConfig.from_table(*read_config(args.config))
     context, node = start(getattr(args, "ros_args", []), name="bench_robot")
     try:
         robot = BenchRobot(scenario, args.seed, node, config, rate=args.rate,
-                           lockstep=args.lockstep)
+                           lockstep=args.lockstep, lockstep_timeout=args.lockstep_timeout)
         report = robot.serve(wait=args.wait, linger=args.linger)
     except KeyboardInterrupt:
         return 130

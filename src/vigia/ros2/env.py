@@ -11,6 +11,7 @@ and benchmarks give each process so that runs side by side never see each other.
 from __future__ import annotations
 
 import fcntl
+import itertools
 import os
 import signal
 import tempfile
@@ -67,12 +68,19 @@ class RclpyTypes(Mapping[str, Any]):
     """rclpy's generated message classes by ROS type name (``"nav_msgs/msg/Odometry"``), the
     lookup :mod:`vigia.ros.messages` builds with."""
 
+    def __init__(self) -> None:
+        self._found: dict[str, Any] = {}  # every message built looks its types up: keep them
+
     def __getitem__(self, name: str) -> Any:
+        found = self._found.get(name)
+        if found is not None:
+            return found
         package, kind, type_name = name.split("/")
         module = require("ros2", f"{package}.{kind}")
         if not hasattr(module, type_name):
             raise Ros2Error(f"no ROS 2 type {name} in the installed {package}")
-        return getattr(module, type_name)
+        self._found[name] = found = getattr(module, type_name)
+        return found
 
     def __iter__(self):  # type: ignore[no-untyped-def]
         return iter(())
@@ -139,11 +147,17 @@ def localhost_environment(domain_id: int, base: Mapping[str, str] | None = None,
     return env
 
 
+#: Claims made by this process: each starts its search elsewhere, so that a domain just given
+#: back (whose participants may linger a moment) is not the next one taken.
+_CLAIMS = itertools.count()
+
+
 def claim_domain(first: int | None = None) -> tuple[int, IO[str]]:
     """A ROS domain id (1..101) that no other vigia process on this machine holds, and the open
     lock file that holds it until closed; the search starts from ``first`` (default: from the
-    pid). Fast DDS maps each domain to its own ports (ids above 101 reach the ephemeral ones)."""
-    start = os.getpid() if first is None else first
+    pid, further on at each claim). Fast DDS maps each domain to its own ports (ids above 101
+    reach the ephemeral ones)."""
+    start = os.getpid() + 7 * next(_CLAIMS) if first is None else first
     for k in range(101):
         domain = 1 + (start + k) % 101
         lock = open(Path(tempfile.gettempdir()) / f"vigia-ros2-domain-{domain}.lock", "w")  # noqa: SIM115

@@ -35,7 +35,7 @@ import numpy as np
 
 from vigia.decision import solved_decisor
 from vigia.formats import load_model
-from vigia.monitors import build_monitors
+from vigia.monitors import build_monitors, load_monitors
 from vigia.monitors.config import read_config
 from vigia.monitors.geometry import MARGIN, distance_along, freer_side, point_ahead, wrap_angle
 from vigia.ros import messages as m
@@ -755,7 +755,8 @@ def supervise_live(*, ros_args: list[str], config_path: str | None = None,
     pomdp = load_model(model)
     chosen = solved_decisor(decisor, pomdp) if decisor else None
     supervision = SupervisorConfig.from_table(table, source)
-    monitors = build_monitors(table, source)
+    # a config for the node's [ros] names alone keeps vigia's monitors (not none)
+    monitors = build_monitors(table, source) if "monitors" in table else load_monitors()
     path = Path(trace or f"runs/live-{time.strftime('%Y%m%d-%H%M%S')}.jsonl")
     context, node = start(ros_args, name=config.node)
     try:

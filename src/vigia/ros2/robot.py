@@ -48,6 +48,9 @@ GOAL_MATCH = 0.5
 PLAN_PERIOD = 1.0
 #: AMCL's pose publisher: reliable, transient local, depth 1.
 AMCL_QOS = QoS("reliable", "transient_local", 1)
+#: In lockstep, wall seconds a step waits for the supervisor's heartbeat (a loaded machine may
+#: hold a process that long); three such silences in a row and the supervisor is gone.
+LOCKSTEP_TIMEOUT = 30.0
 
 
 class BaseCommand(Behavior):
@@ -74,12 +77,13 @@ class BenchRobot:
     """``scenario`` with ``seed`` behind the ROS 2 interfaces of a Nav2 robot, on ``node``."""
 
     def __init__(self, scenario: Scenario, seed: int | None, node: Any, config: RosConfig,
-                 *, rate: float = 1.0, lockstep: bool = False) -> None:
+                 *, rate: float = 1.0, lockstep: bool = False,
+                 lockstep_timeout: float = LOCKSTEP_TIMEOUT) -> None:
         from rclpy.executors import SingleThreadedExecutor
 
         self.scenario, self.seed, self.node, self.config, self.rate = (
             scenario, seed, node, config, rate)
-        self.lockstep = lockstep
+        self.lockstep, self.lockstep_timeout = lockstep, lockstep_timeout
         self._waited_for = -math.inf  # the supervisor's last heartbeat
         self._missed = 0
         self._callbacks = 0  # callbacks run
@@ -225,19 +229,22 @@ class BenchRobot:
         self._callbacks += 1
         self._waited_for = max(self._waited_for, m.seconds(msg.clock))
 
-    def _keep_step(self) -> None:
-        """In lockstep, wait until the supervisor waits for the next step's time; a supervisor
-        silent for ``timeouts.robot`` wall seconds three times is gone, and the robot runs on by
-        itself."""
+    def _keep_step(self, t: float, until: float | None = None) -> None:
+        """In lockstep, wait until the supervisor waits for the step after time ``t``; a
+        supervisor silent for ``lockstep_timeout`` wall seconds three times in a row is gone, and
+        the robot runs on by itself. ``until``: a wall deadline (monotonic) of its own, no miss
+        counted when it comes first."""
         if not self.lockstep:
             return
-        due = self.world.time + self.scenario.step_time - 1e-6
-        deadline = time.monotonic() + self.config.timeouts.robot
+        due = t + self.scenario.step_time - 1e-6
+        limit = time.monotonic() + self.lockstep_timeout
+        end = limit if until is None else min(limit, until)
         while self._waited_for < due:
-            left = deadline - time.monotonic()
+            left = end - time.monotonic()
             if left <= 0:
-                self._missed += 1
-                self.lockstep = self._missed < 3  # three long silences: it is gone
+                if end == limit:  # the supervisor's silence, not the caller's deadline
+                    self._missed += 1
+                    self.lockstep = self._missed < 3  # three long silences: it is gone
                 return
             self.executor.spin_once(timeout_sec=min(left, 0.05))
         self._missed = 0
@@ -374,12 +381,13 @@ class BenchRobot:
     def _publish_tasks(self) -> None:
         self._tasks.publish(m.string(json.dumps(self.report()), TYPES))
 
-    def _publish_idle(self) -> None:
-        """While waiting for the supervisor: the clock, the pose and the plan as they are."""
+    def _publish_idle(self, t: float | None = None) -> None:
+        """Standing (before the supervisor's first decision, after the end): the clock at ``t``
+        (default the world's time), the pose and the plan as they are."""
         world = self.world
         est = world.nav.pose
-        s = Telemetry(world.time, float(est[0]), float(est[1]), float(est[2]), 0.0, 0.0, 0.0,
-                      0.0, world.nav.path, world.nav.goal)
+        s = Telemetry(world.time if t is None else t, float(est[0]), float(est[1]),
+                      float(est[2]), 0.0, 0.0, 0.0, 0.0, world.nav.path, world.nav.goal)
         self._publish_sample(s, drove=False)
 
     def serve(self, *, wait: float = 0.0, linger: float = 2.0) -> dict[str, object]:
@@ -396,23 +404,29 @@ class BenchRobot:
         self._spin_for(0.0)
         start_wall, start_sim = time.monotonic(), self.world.time
         while not self.world.finished:
-            self._keep_step()
+            self._keep_step(self.world.time)
             self.step()
-            self._pace(start_wall, start_sim, self.world.time)
+            self._pace(start_wall, start_sim, self.world.time, self.rate)
         self._publish_tasks()
+        # A robot whose tasks ended stands and goes on publishing (its odometry and clock) for
+        # ``linger`` wall seconds, so the supervisor sees the end: in lockstep still at the
+        # supervisor's pace, else at ``rate`` (real time when as fast as it can, so that the
+        # clock does not race past the end before the supervisor reads it).
         t, end = self.world.time, time.monotonic() + linger
-        while time.monotonic() < end:  # the clock goes on after the world has ended
+        start_wall, start_sim = time.monotonic(), t
+        while time.monotonic() < end:
+            self._keep_step(t, until=end)
             t += self.scenario.step_time
-            self._clock.publish(ros_type("rosgraph_msgs/msg/Clock")(clock=m.stamp(t, TYPES)))
-            self._pace(start_wall, start_sim, t)
+            self._publish_idle(t)
+            self._pace(start_wall, start_sim, t, self.rate or 1.0)
         return self.report()
 
-    def _pace(self, start_wall: float, start_sim: float, t: float) -> None:
-        """Run callbacks until the wall time of sim time ``t`` (at once when ``rate`` is 0)."""
+    def _pace(self, start_wall: float, start_sim: float, t: float, rate: float) -> None:
+        """Run callbacks until the wall time of sim time ``t`` at ``rate`` (at once when 0)."""
         self.executor.spin_once(timeout_sec=0.0)
-        if self.rate <= 0:
+        if rate <= 0:
             return
-        target = start_wall + (t - start_sim) / self.rate
+        target = start_wall + (t - start_sim) / rate
         while (left := target - time.monotonic()) > 0:
             self.executor.spin_once(timeout_sec=left)
 
