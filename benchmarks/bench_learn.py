@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from doctable import write_between
 
 from vigia.decision import solved_decisor
 from vigia.learn import fit, from_trajectories
@@ -52,13 +53,9 @@ def errors(fitted: dict[str, float], truth: dict[str, float], names: list[str],
     return float(getattr(np, average)(np.abs(logit(f) - logit(t))))
 
 
-def replace_block(doc: Path, name: str, text: str) -> None:
-    begin, end = f"<!-- learn:{name}:begin -->", f"<!-- learn:{name}:end -->"
-    body = doc.read_text(encoding="utf-8")
-    if begin not in body or end not in body:
-        raise SystemExit(f"{doc}: no {begin} ... {end} markers")
-    head, rest = body.split(begin, 1)
-    doc.write_text(f"{head}{begin}\n{text}\n{end}{rest.split(end, 1)[1]}", encoding="utf-8")
+def write_learn_block(doc: Path, name: str, text: str) -> None:
+    """Write a table between docs/learning.md's ``learn:NAME`` markers."""
+    write_between(doc, f"<!-- learn:{name}:begin -->", f"<!-- learn:{name}:end -->", text)
 
 
 def main() -> int:
@@ -167,8 +164,8 @@ def main() -> int:
 
     plot(rows, start_error, start_median, args.figure)
     if args.doc:
-        replace_block(args.doc, "recovery", recovery)
-        replace_block(args.doc, "speed", speed_text)
+        write_learn_block(args.doc, "recovery", recovery)
+        write_learn_block(args.doc, "speed", speed_text)
     return 0
 
 

@@ -124,9 +124,9 @@ def main() -> int:
     table = "\n".join(lines)
     print(table)
     if args.doc:
-        from bench_learn import replace_block
+        from bench_learn import write_learn_block
 
-        replace_block(Path(args.doc), "bench", table)
+        write_learn_block(Path(args.doc), "bench", table)
     return 0
 
 
