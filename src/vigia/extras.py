@@ -1,9 +1,9 @@
 """Optional dependencies, by the extra of ``pyproject.toml`` that installs them.
 
-The supervisor needs only numpy, scipy, numba and threadpoolctl. The bench (IR-SIM, PyYAML; joblib
-for the benchmark's workers), bag
-replay and recording (rosbags) and figures (matplotlib) come with the extras ``bench``, ``ros``
-and ``plot``; a module that needs one imports it through :func:`require`, so a missing one is a
+The supervisor needs only numpy, scipy, numba and threadpoolctl. The bench (IR-SIM and the
+shapely it steps with, PyYAML; joblib for the benchmark's workers), bag replay and recording
+(rosbags) and figures (matplotlib) come with the extras ``bench``, ``ros`` and ``plot``; a
+module that needs one imports it through :func:`require`, so a missing one is a
 :class:`MissingExtraError` (a :class:`~vigia.errors.VigiaError`: the command line prints it and
 exits with status 2) that says what to install, not an ``ImportError`` traceback.
 """
@@ -17,7 +17,7 @@ from vigia.errors import VigiaError, did_you_mean
 
 #: Each extra and the top-level modules it provides (what :func:`require` may be asked for).
 EXTRAS: dict[str, tuple[str, ...]] = {
-    "bench": ("irsim", "yaml", "joblib"),
+    "bench": ("irsim", "shapely", "yaml", "joblib"),
     "ros": ("rosbags",),
     "plot": ("matplotlib",),
     "sweep": ("joblib", "ray", "dask"),

@@ -5,11 +5,21 @@ solid obstacle stalls against it; the drive keeps pushing while the body stays),
 and the ray casting. Two things are the bench's own: the lidar skips the obstacles marked
 invisible (IR-SIM's ``unobstructed`` flag would take them out of the contacts too, so the filter
 sits in the sensor), and all noise is drawn from the run's numpy Generator, never IR-SIM's.
+
+A step (:meth:`Simulation.step`) runs IR-SIM's own stages of ``EnvBase.step`` in its order, on the
+one object that moves: every wall and obstacle is a static IR-SIM object, whose step, status check
+and contact sensor change nothing the bench reads, yet cost three quarters of a run when stepped.
+The robot's kinematics, the contact candidates (from the same geometry tree, so in the same
+order) and IR-SIM's contact solver are called as ``EnvBase.step`` calls them; the lidar keeps each
+static object's boundary segments and casts the scan with :mod:`vigia.bench.raycast`. The result
+is the same to the bit (tests/bench/test_simulation.py steps both side by side on random scenes,
+``Simulation.reference`` being IR-SIM's own step).
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import math
 import tempfile
@@ -18,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vigia.bench import raycast
 from vigia.bench.floor import Floor
 from vigia.extras import require
 
@@ -25,6 +36,9 @@ yaml = require("bench", "yaml")
 with contextlib.redirect_stdout(io.StringIO()):  # IR-SIM prints its matplotlib backend attempts
     irsim = require("bench", "irsim")
     Lidar2D = require("bench", "irsim.world.sensors.lidar2d").Lidar2D
+    _boundary_segments = require("bench", "irsim.lib.algorithm.ray_casting_2d").boundary_segments
+    _contact = require("bench", "irsim.lib.algorithm.contact")
+shapely = require("bench", "shapely")
 
 
 @dataclass(frozen=True)
@@ -56,9 +70,64 @@ class _MaskedLidar(Lidar2D):
     def __init__(self, state: np.ndarray, obj_id: int, hidden: frozenset[int], **kwargs: object):
         super().__init__(state, obj_id, **kwargs)
         self.hidden = hidden
+        #: The beams in the carrier's frame: origin, end, origin, end, ... (2 per beam).
+        self._body = shapely.get_coordinates(self._original_geometry)
+        #: Each object's boundary segments, by id, with the geometry they were taken from.
+        self._segments: dict[int, tuple[object, np.ndarray, np.ndarray]] = {}
 
     def _get_detected_objects(self, lidar_geometry: object) -> list:
         return [o for o in super()._get_detected_objects(lidar_geometry) if o.id not in self.hidden]
+
+    def step(self, state: np.ndarray) -> None:
+        """``Lidar2D.step`` without its shapely overhead (the bench sets no noise and reads no
+        velocities): the beams moved with numpy by ``geometry_transform``'s own arithmetic,
+        the candidates from the geometry tree by the beams' bounds (what its query uses), one
+        ``intersects`` for them all, their boundary segments kept while their geometry stays,
+        and :func:`vigia.bench.raycast.cast`. Only plots read the clipped beams; not kept."""
+        self._state = state
+        values = np.asarray(state, dtype=float).reshape(-1)
+        x, y = values[0], values[1]
+        cos_t, sin_t = np.cos(values[2]), np.sin(values[2])
+        px, py = self._body[:, 0], self._body[:, 1]
+        with np.errstate(all="ignore"):
+            world = np.column_stack((px * cos_t - py * sin_t + x, px * sin_t + py * cos_t + y))
+        origin = world[0]
+        directions = (world[1::2] - origin) / self.range_max
+        ranges, hit = raycast.cast(origin, directions, *self._segments_seen(world),
+                                   self.range_max)
+        in_band = (ranges >= self.range_min) & (ranges <= self.range_max)
+        self.valid[:] = (hit >= 0) & in_band
+        self.range_data[:] = np.clip(ranges, self.range_min, self.range_max)
+
+    def _segments_seen(self, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The boundary segments of the objects the beams (``world``: origin, end per beam)
+        meet, in ``Lidar2D``'s order (the tree's, then each object's own)."""
+        tree = self._env_param.GeometryTree
+        low, high = world.min(axis=0), world.max(axis=0)
+        near = [] if tree is None else [
+            o for o in (self._env_param.objects[i]
+                        for i in tree.query(shapely.box(low[0], low[1], high[0], high[1])))
+            if o._id != self.obj_id and o._geometry_valid and not o.unobstructed
+            and o.id not in self.hidden]
+        if near:
+            beams = shapely.multilinestrings(shapely.linestrings(world.reshape(-1, 2, 2)))
+            met = shapely.intersects(beams, [o._geometry for o in near])
+            parts = [self._boundary(o) for o, m in zip(near, met, strict=True) if m]
+            parts = [p for p in parts if len(p[0])]
+            if parts:
+                return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        empty = np.empty((0, 2))
+        return empty, empty
+
+    def _boundary(self, obj: object) -> tuple[np.ndarray, np.ndarray]:
+        geometry = obj._geometry  # type: ignore[attr-defined]
+        kept = self._segments.get(obj.id)  # type: ignore[attr-defined]
+        if kept is None or kept[0] is not geometry:
+            if obj.shape == "map":  # type: ignore[attr-defined]
+                raise NotImplementedError("the bench's lidar has no grid-map objects")
+            kept = (geometry, *_boundary_segments([geometry]))
+            self._segments[obj.id] = kept  # type: ignore[attr-defined]
+        return kept[1], kept[2]
 
 
 def _polygon(box: tuple[float, float, float, float]) -> dict[str, object]:
@@ -69,6 +138,11 @@ def _polygon(box: tuple[float, float, float, float]) -> dict[str, object]:
 
 class Simulation:
     """One IR-SIM environment, stepped at a fixed ``step_time`` with velocity commands."""
+
+    #: Step with IR-SIM's own ``EnvBase.step`` and ``Lidar2D.step`` (every object stepped, the
+    #: scan through shapely): the oracle the fast step is checked against (tests, and
+    #: benchmarks/bench_speed.py's timing in one process). Set it on the class before a run.
+    reference: bool = False
 
     def __init__(self, floor: Floor, obstacles: list[Obstacle], robot: RobotSpec,
                  start: tuple[float, float, float], *, step_time: float,
@@ -95,6 +169,8 @@ class Simulation:
             self.env = irsim.make(str(world), headless=True, log_level="ERROR",
                                   seed=int(rng.integers(2**31)))
         self._robot = self.env.robot
+        if self.env.objects[0] is not self._robot or len(self.env.robot_list) != 1:
+            raise AssertionError("the bench's step needs the robot as IR-SIM's only robot, first")
         walls = len(config["obstacle"]) - len(obstacles)
         #: The scenario's obstacles as IR-SIM objects, in the scenario's order.
         self.obstacles = [self.env.obstacle_list[walls + i] for i in range(len(obstacles))]
@@ -104,6 +180,8 @@ class Simulation:
             self._robot.state[:3], self._robot.id, hidden, range_max=robot.lidar_range,
             angle_range=robot.lidar_fov, number=robot.lidar_beams)
         self.lidar.parent = self._robot
+        if self.reference:
+            self.lidar.step = functools.partial(Lidar2D.step, self.lidar)  # type: ignore[method-assign]
         self._robot.sensors = [self.lidar]
         self._robot.lidar = self.lidar
         for i, o in enumerate(obstacles):
@@ -132,8 +210,37 @@ class Simulation:
         return any(float(r.normal @ heading) < -0.5 for r in self._robot.contact.reports)
 
     def step(self, v: float, w: float) -> None:
-        """Drive with ``(v, w)`` for one ``step_time``."""
-        self.env.step(np.array([[v], [w]]))
+        """Drive with ``(v, w)`` for one ``step_time``: IR-SIM's ``EnvBase.step`` in contact mode
+        as it acts on the robot (the module's docstring says why only on the robot)."""
+        if self.reference:
+            self.env.step(np.array([[v], [w]]))
+            self.time += self.step_time
+            return
+        env, robot = self.env, self._robot
+        env._bind_config()
+        robot.step(np.array([[v], [w]]), sensor_step=False)
+        env.build_tree()
+        # EnvBase._contact_candidates for the robot's pairs (the robot is object 0, so it is
+        # every pair's first): static-static pairs are dropped by the solver unsolved, and the
+        # robot's keep their order (the solver sorts them stably by distance from the walls)
+        margin = env._contact_margin()
+        tree, objects = env._env_param.GeometryTree, env.objects
+        x0, y0, x1, y1 = robot._geometry.bounds
+        grown = shapely.box(x0 - margin, y0 - margin, x1 + margin, y1 + margin)
+        _, others = tree.query(np.array([grown], dtype=object))
+        touching = [robot] + [objects[j] for j in others.tolist()
+                              if j > 0 and not objects[j].unobstructed]
+        for obj in touching:
+            obj.contact.clear()
+        if len(touching) > 1:
+            contacts = _contact.contact_step([(robot, o) for o in touching[1:]], margin=margin,
+                                             step_time=env._world_param.step_time)
+            if any(c.depth > 0 for c in contacts):
+                env.build_tree()
+        for obj in touching:
+            obj.contact.tick(env._world_param.step_time)
+        robot.sensor_step()
+        env._world.step(objects)
         self.time += self.step_time
 
     def scan(self) -> tuple[np.ndarray, np.ndarray]:
