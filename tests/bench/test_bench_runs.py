@@ -48,11 +48,10 @@ def test_invisible_obstacle_is_routed_round_by_a_new_path() -> None:
     assert np_.outcome == {"ALT"}
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 item 6, in progress: a robot standing before a "
-                   "blockage it cannot plan round shows EPS alone, which the model reads as a "
-                   "motor fault (SH); the hunting controller that made it show EPM is gone")
 def test_blocked_path_with_no_alternative_is_given_up() -> None:
-    run = _run("blocked-no-alternative", 0)
+    run = _run("blocked-no-alternative", 0)  # not a motor fault: the stack says it has no path
+    assert any("NVP" in s.observation for s in run.result.steps)
+    assert "SH" not in run.recoveries
     assert not run.reached_goal and run.ending == "GU"
     assert run.recoveries[-1] == "GU"
     assert [r.ended for r in run.world.nav.results] == ["abandoned"]

@@ -11,11 +11,11 @@ from vigia.model.pomdp import differences
 def test_show_prints_structure_and_the_stated_fraction(capsys):
     assert main(["model", "show"]) == 0
     out = capsys.readouterr().out
-    assert "128 states x 7 actions x 64 observations, discount 0.85" in out
+    assert "128 states x 7 actions x 128 observations, discount 0.85" in out
     assert "state components: NNP HP RT PP WD LST NNA" in out
-    assert "observation components: EPS EPM LD SD BO ALT" in out
-    assert "    FP  EPS EPM LD SD\n" in out and "    GO  BO\n" in out and "    RL  -\n" in out
-    assert "against 172032 in the flat T and O" in out and ", under 3%" in out
+    assert "observation components: EPS EPM LD SD BO ALT NVP" in out
+    assert "    FP  EPS EPM LD SD NVP\n" in out and "    GO  BO\n" in out and "    RL  -\n" in out
+    assert "against 229376 in the flat T and O" in out and ", under 3%" in out
     assert "nominal FP" in out and "HP SH" in out
 
 
@@ -32,7 +32,7 @@ def test_show_of_a_plain_file(tmp_path, capsys):
 def test_export_writes_a_plain_pomdp_that_reads_back_identical(tmp_path, capsys):
     out = tmp_path / "robot.POMDP"
     assert main(["model", "export", "-o", str(out)]) == 0
-    assert f"wrote {out}: 128 states, 7 actions, 64 observations" in capsys.readouterr().out
+    assert f"wrote {out}: 128 states, 7 actions, 128 observations" in capsys.readouterr().out
     text = out.read_text()
     assert "states: nominal NNP HP NNP_HP RT" in text
     assert "observations: none EPS EPM EPS_EPM LD" in text

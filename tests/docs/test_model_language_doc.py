@@ -50,7 +50,7 @@ def test_robot_excerpt_rules_mean_what_they_mean_in_the_file():
                      for line in block.splitlines() if _code(line)}
     file_rules = {_code(line) for line in robot_text().splitlines() if _code(line)}
     assert excerpt_rules <= file_rules
-    assert robot_factored().stated_numbers() == 167  # the number the page quotes
+    assert robot_factored().stated_numbers() == 173  # the number the page quotes
 
 
 @pytest.mark.parametrize("block", _blocks("pomdp"))

@@ -17,7 +17,7 @@ from vigia.model.generated import FAMILY, generated_text
 def test_each_size_compiles_or_is_refused_before_allocating(n):
     model = generated_model(n)
     assert len(model.components) == n
-    assert len(model.observation_components) == 6 + n - 7
+    assert len(model.observation_components) == 7 + n - 7
     if n <= 10:
         assert model.compile().num_states == model.num_states
     else:

@@ -18,12 +18,12 @@ from vigia.model.robot import robot_text
 from vigia.solvers.mdp import value_iteration
 
 TABLE1 = ("NNP", "HP", "RT", "PP", "WD", "LST", "NNA")
-TABLE3 = ("EPS", "EPM", "LD", "SD", "BO", "ALT")
+TABLE3 = ("EPS", "EPM", "LD", "SD", "BO", "ALT", "NVP")  # NVP: Table 3's NNA row
 
 
-def test_robot_model_is_128_by_7_by_64_and_consistent():
+def test_robot_model_is_128_by_7_by_128_and_consistent():
     model = robot_model()
-    assert (model.num_states, model.num_actions, model.num_observations) == (128, 7, 64)
+    assert (model.num_states, model.num_actions, model.num_observations) == (128, 7, 128)
     assert model.actions == ("FP", "NP", "RL", "GO", "MA", "SH", "GU")
     assert model.discount == 0.85
     assert consistency_problems(model) == []
@@ -45,7 +45,7 @@ def test_robot_model_is_cached():
 
 def test_the_factored_file_states_under_3_percent_of_the_flat_numbers():
     factored = robot_factored()
-    assert factored.flat_numbers() == 128 * 7 * 128 + 128 * 7 * 64
+    assert factored.flat_numbers() == 128 * 7 * 128 + 128 * 7 * 128
     assert factored.stated_numbers() < 0.03 * factored.flat_numbers()
 
 
@@ -63,7 +63,7 @@ def test_observability_is_table_4():
                  for c in observation_components(model, z)}
         for a, action in enumerate(model.actions)
     }
-    assert observed == {"FP": {"EPS", "EPM", "LD", "SD"}, "NP": {"ALT"}, "RL": set(),
+    assert observed == {"FP": {"EPS", "EPM", "LD", "SD", "NVP"}, "NP": {"ALT"}, "RL": set(),
                         "GO": {"BO"}, "MA": set(), "SH": set(), "GU": set()}
 
 

@@ -17,10 +17,12 @@ KINDS = sorted(MONITOR_KINDS)
 
 
 def stuck_spinning(sample, times, seconds: float = 60.0):  # type: ignore[no-untyped-def]
-    """A robot that wiggles and turns in place 1 m short of its goal: every monitor fires."""
+    """A robot that wiggles and turns in place 1 m short of its goal, its planner finding no
+    path from 20 s on: every monitor fires."""
     path, goal = np.array([[3.0, 0.0], [4.0, 0.0]]), (4.0, 0.0)
     return [sample(t, x=3.0, y=0.3 * math.sin(t), theta=math.remainder(1.2 * t, 2 * math.pi),
-                   v=0.3, v_cmd=0.3, path=path, goal=goal) for t in times(seconds)]
+                   v=0.3, v_cmd=0.3, path=path if t < 20 else np.empty((0, 2)), goal=goal)
+            for t in times(seconds)]
 
 
 @pytest.mark.parametrize("kind", KINDS)

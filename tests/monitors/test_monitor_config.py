@@ -12,6 +12,7 @@ from vigia.monitors import (
     LoopMonitor,
     Monitor,
     MotionProgressMonitor,
+    NoPathMonitor,
     ProgressMonitor,
     SpinMonitor,
     Watchdog,
@@ -20,11 +21,12 @@ from vigia.monitors import (
 from vigia.monitors.base import parameter
 
 
-def test_default_config_runs_the_five_monitors_with_documented_defaults():
+def test_default_config_runs_the_six_monitors_with_documented_defaults():
     monitors = load_monitors()
     assert [(m.name, type(m), m.component) for m in monitors] == [
         ("EPS", ProgressMonitor, "EPS"), ("EPM", MotionProgressMonitor, "EPM"),
-        ("LD", LoopMonitor, "LD"), ("SD", SpinMonitor, "SD"), ("watchdog", Watchdog, "EPS")]
+        ("LD", LoopMonitor, "LD"), ("SD", SpinMonitor, "SD"), ("NVP", NoPathMonitor, "NVP"),
+        ("watchdog", Watchdog, "EPS")]
     for m in monitors:  # the file states the classes' defaults, no others
         assert m.settings() == type(m)(name=m.name).settings()
 

@@ -11,6 +11,7 @@ from vigia.errors import ConfigError
 from vigia.monitors import (
     LoopMonitor,
     MotionProgressMonitor,
+    NoPathMonitor,
     ProgressMonitor,
     SpinMonitor,
     Watchdog,
@@ -127,6 +128,20 @@ def test_watchdog_allows_factor_times_the_path_time_plus_slack(sample, times, sy
     new_goal = [sample(t, path=path, goal=(2.6, 0.0)) for t in times(30)] + [
         sample(30 + t, path=path, goal=(2.6, 1.0)) for t in times(30, start=0.1)]
     assert fires_at(Watchdog(), new_goal) is None
+
+
+def test_nvp_fires_once_the_plan_has_been_empty_for_a_replan(sample, times, symptoms, fires_at,
+                                                             corridor):
+    no_plan = np.empty((0, 2))
+    fired = symptoms(NoPathMonitor(), [sample(t, path=no_plan) for t in times(2)])
+    assert fired[0].t == pytest.approx(1.0) and len(fired) == 11
+    assert fired[0].component == "NVP" and "no valid path to the goal (20.00, 0.00)" in fired[0].why
+    # A plan back before the allowance restarts it; a plan not known (no plan topic) and a
+    # robot without a goal say nothing.
+    flicker = [sample(t, path=no_plan if round(10 * t) % 10 else corridor) for t in times(5)]
+    assert fires_at(NoPathMonitor(), flicker) is None
+    assert fires_at(NoPathMonitor(), [sample(t, path=None) for t in times(5)]) is None
+    assert fires_at(NoPathMonitor(), [sample(t, path=no_plan, goal=None) for t in times(5)]) is None
 
 
 def test_component_is_configurable_and_parameters_checked():

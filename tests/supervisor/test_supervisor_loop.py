@@ -83,7 +83,7 @@ def test_trace_is_json_lines_flushed_every_step(robot, corridor, tmp_path):
     assert [r["kind"] for r in records] == ["run"] + ["step"] * len(result.steps) + ["end"]
     header, first, end = records[0], records[1], records[-1]
     assert header["first_action"] == "FP" and header["seed"] == 3 and header["decisor"] == "MLS"
-    assert [m["name"] for m in header["monitors"]] == ["EPS", "EPM", "LD", "SD", "watchdog"]
+    assert [m["name"] for m in header["monitors"]] == ["EPS", "EPM", "LD", "SD", "NVP", "watchdog"]
     assert set(first) >= {"action", "observation", "symptoms", "top_states", "marginals",
                           "next_action", "reason", "telemetry", "events"}
     assert first["telemetry"]["samples"] == 20 and first["telemetry"]["last"]["x"] == 0.6

@@ -12,8 +12,9 @@ def test_public_names():
         "StepResult", "StopReason", "Supervisor", "SupervisorConfig", "Telemetry", "WallClock",
         "path_length", "read_trace"]
     assert vigia.monitors.__all__ == [
-        "MONITOR_KINDS", "LoopMonitor", "Monitor", "MotionProgressMonitor", "ProgressMonitor",
-        "SpinMonitor", "Symptom", "Watchdog", "build_monitors", "load_monitors", "read_config"]
+        "MONITOR_KINDS", "LoopMonitor", "Monitor", "MotionProgressMonitor", "NoPathMonitor",
+        "ProgressMonitor", "SpinMonitor", "Symptom", "Watchdog", "build_monitors", "load_monitors",
+        "read_config"]
     assert vigia.ros.__all__ == ["BagError", "BagRecorder", "RecordedOutcomes", "Recording",
                                  "Topics", "read_bag", "recorded_setup", "replay"]
     for module in (vigia.supervisor, vigia.monitors, vigia.ros):

@@ -39,6 +39,9 @@ from vigia.monitors.geometry import distance_along
 
 Command = tuple[float, float]
 STOP: Command = (0.0, 0.0)
+#: The plan published while the planner finds none: no points (see ``published_plan``).
+NO_PLAN = np.empty((0, 2))
+NO_PLAN.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -84,6 +87,8 @@ class Navigation:
         #: The plan the stack publishes, and the route its controller follows: the same but
         #: after a ``wrong-way`` fault (a stale route, followed the wrong way).
         self.path: np.ndarray | None = None
+        #: Whether the last ComputePathToPose for a goal found no path.
+        self.planner_failed = False
         self.route: np.ndarray | None = None
         self.results: list[GoalResult] = []
         #: Every typed failure of the run, in order; :meth:`take_failures` hands out the new ones.
@@ -142,6 +147,7 @@ class Navigation:
         path, error = (None, "") if goal is None else self.costmap.plan(tuple(self.pose[:2]),
                                                                          goal)
         self.path = path
+        self.planner_failed = goal is not None and path is None
         if not stale:  # a controller on a stale route keeps it until restarted (a fault)
             self.route = path
             self.follower.reset()
@@ -153,12 +159,19 @@ class Navigation:
             return False
         return True
 
+    @property
+    def published_plan(self) -> np.ndarray | None:
+        """The plan as the stack publishes it in telemetry: the path, empty (no points) while
+        its last ComputePathToPose failed (the robot stands: NO_VALID_PATH and the like), and
+        ``None`` before it has planned."""
+        return NO_PLAN if self.planner_failed else self.path
+
     def try_replan(self, t: float) -> bool:
         """:meth:`compute_path`, but the old plan (and route) stays when there is no new one."""
-        old = self.path, self.route
+        old = self.path, self.route, self.planner_failed
         if self.compute_path(t):
             return True
-        self.path, self.route = old
+        self.path, self.route, self.planner_failed = old
         return False
 
     # -- the controller ---------------------------------------------------------------------

@@ -140,7 +140,7 @@ class BenchWorld:
         est = self.nav.pose
         mv, mw = self.sim.velocity
         sample = Telemetry(self.time, float(est[0]), float(est[1]), float(est[2]),
-                           mv, mw, v, w, self.nav.path, self.nav.goal)
+                           mv, mw, v, w, self.nav.published_plan, self.nav.goal)
         self.samples.append(sample)
         if behavior is not None and behavior.action == "FP" and behavior.outcome is None:
             self.nav.check_progress(sample)

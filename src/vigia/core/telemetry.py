@@ -25,7 +25,8 @@ class Telemetry:
     the navigation stack commands. A value that the source does not know is ``nan`` (the
     monitors that need it then ignore the sample and count it). ``path`` is the current plan as an
     ``(N, 2)`` array of map points from the robot towards the goal, ``goal`` the task's goal;
-    either is ``None`` while there is none.
+    either is ``None`` while there is none (or it is not known); an empty plan (no points) says
+    the stack's planner found no path to the goal.
     """
 
     t: float

@@ -1,13 +1,15 @@
 """Monitors: telemetry in, symptoms out.
 
-Five kinds, each reporting an observation component of the robot model (Table 3 of the paper):
+Six kinds, each reporting an observation component of the robot model (Table 3 of the paper):
 EPS (:class:`ProgressMonitor`), EPM (:class:`MotionProgressMonitor`), LD
-(:class:`LoopMonitor`), SD (:class:`SpinMonitor`) and the :class:`Watchdog` (EPS by default).
+(:class:`LoopMonitor`), SD (:class:`SpinMonitor`), NVP (:class:`NoPathMonitor`) and the
+:class:`Watchdog` (EPS by default).
 :func:`load_monitors` builds them by name from a TOML config; docs/monitors.md explains them.
 """
 
 from vigia.monitors._epm import MotionProgressMonitor
 from vigia.monitors._loop import LoopMonitor
+from vigia.monitors._nopath import NoPathMonitor
 from vigia.monitors._spin import SpinMonitor
 from vigia.monitors._watchdog import Watchdog
 from vigia.monitors.base import Monitor, Symptom
@@ -19,6 +21,7 @@ __all__ = [
     "LoopMonitor",
     "Monitor",
     "MotionProgressMonitor",
+    "NoPathMonitor",
     "ProgressMonitor",
     "SpinMonitor",
     "Symptom",

@@ -16,16 +16,18 @@ from vigia.core.registry import Registry
 from vigia.errors import ConfigError, did_you_mean
 from vigia.monitors._epm import MotionProgressMonitor
 from vigia.monitors._loop import LoopMonitor
+from vigia.monitors._nopath import NoPathMonitor
 from vigia.monitors._spin import SpinMonitor
 from vigia.monitors._watchdog import Watchdog
 from vigia.monitors.base import Monitor
 from vigia.monitors.eps import ProgressMonitor
 
-#: Every kind of monitor, by the name a config gives it: vigia's five, then plugins' (entry
+#: Every kind of monitor, by the name a config gives it: vigia's six, then plugins' (entry
 #: points of group ``vigia.monitors``, each a :class:`Monitor` subclass).
 MONITOR_KINDS: Registry[type[Monitor]] = Registry("monitor kind", "vigia.monitors", {
     cls.kind: cls
-    for cls in (ProgressMonitor, MotionProgressMonitor, LoopMonitor, SpinMonitor, Watchdog)
+    for cls in (ProgressMonitor, MotionProgressMonitor, LoopMonitor, SpinMonitor, Watchdog,
+                NoPathMonitor)
 })
 def build_monitors(table: dict[str, object], source: str = "<config>") -> list[Monitor]:
     """The monitors of a parsed config's ``[monitors.*]`` tables, in file order."""
