@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
+import math
+
 import numpy as np
 
 from vigia.bench.scenario import load_scenario
-from vigia.bench.truth import GroundTruth
+from vigia.bench.truth import GroundTruth, _densified
 from vigia.bench.world import BenchWorld
 
 
@@ -38,3 +41,17 @@ def test_a_turned_estimate_is_lst():
     assert "LST" not in truth.components()
     world.advance_to(15.5)
     assert "LST" in truth.components()
+
+
+def test_the_densified_path_is_each_segment_cut_into_equal_steps() -> None:
+    """Each segment ``a -> b`` becomes ``ceil(|ab| / 5 cm)`` (at least one) points
+    ``a + (b - a) k / n``, as a loop over the segments makes them, to the bit."""
+    rng = np.random.default_rng(3)
+    for length in (1, 2, 40):
+        path = np.cumsum(rng.normal(0.0, 0.2, (length, 2)), axis=0)
+        path[length // 2:length // 2 + 2] = path[length // 2]  # a zero-length segment
+        want = [a + (b - a) * (np.arange(1, n + 1) / n)[:, None]
+                for a, b in itertools.pairwise(path)
+                for n in [max(1, math.ceil(np.hypot(*(b - a)) / 0.05))]]
+        got = _densified(path, 0.05)
+        assert np.array_equal(got, np.concatenate(want) if want else np.empty((0, 2)))

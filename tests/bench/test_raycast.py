@@ -41,7 +41,7 @@ def test_cast_matches_irsim_bit_for_bit(segments: int) -> None:
     for _ in range(40 if segments < 1000 else 3):
         origin, directions, starts, stops = _scene(rng, max(segments, 6))
         starts, stops = starts[:segments], stops[:segments]
-        ranges, hit = raycast.cast(origin, directions, starts, stops, 4.0)
+        ranges, hit, _ = raycast.cast(origin, directions, starts, stops, 4.0)
         want_ranges, want_hit = cast_ray_segments(origin, directions, starts, stops, 4.0)
         assert np.array_equal(ranges, want_ranges)
         assert np.array_equal(hit, want_hit)
@@ -56,7 +56,7 @@ def test_a_beam_along_an_edge_meets_its_near_end() -> None:
     starts = np.array([[2.5, 0.0], [0.0, 0.0], [0.0, -3.0]])
     stops = np.array([[1.5, 0.0], [0.0, 2.0], [0.0, -1.0]])
     for pick, want in (([0], [1.5, 4.0]), ([1], [4.0, 2.0]), ([2], [4.0, 4.0])):
-        ranges, _ = raycast.cast(origin, directions, starts[pick], stops[pick], 4.0)
+        ranges, _, _ = raycast.cast(origin, directions, starts[pick], stops[pick], 4.0)
         assert ranges.tolist() == want
         assert np.array_equal(ranges, cast_ray_segments(origin, directions, starts[pick],
                                                         stops[pick], 4.0)[0])

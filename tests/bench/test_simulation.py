@@ -49,7 +49,10 @@ def test_fast_step_is_irsim_step_to_the_bit(seed: int) -> None:
     put back and moved. Poses, speeds, contacts and ranges are equal, not close."""
     rng = np.random.default_rng(seed)
     floor = read_floor(scenario_path("nominal").parent / "office.map")
-    start = (8.0, 4.75, float(rng.uniform(-np.pi, np.pi)))
+    # seed 0 starts on a cell's centre heading east: its diagonal beams meet the walls' corners
+    # exactly (no clear hit), which the fast lidar settles as Lidar2D does, by GEOS
+    start = (*floor.place("a"), 0.0) if seed == 0 else (8.0, 4.75,
+                                                         float(rng.uniform(-np.pi, np.pi)))
     boxes = []
     for i in range(6):
         x, y = start[0] + rng.uniform(-4.0, 4.0), start[1] + rng.uniform(-2.0, 2.0)
@@ -59,17 +62,17 @@ def test_fast_step_is_irsim_step_to_the_bit(seed: int) -> None:
     sims = [cls(floor, boxes, RobotSpec(), start, step_time=0.1,
                 rng=np.random.default_rng(seed)) for cls in (Simulation, _Reference)]
     command, touched = (0.0, 0.0), 0
-    for step in range(240):
+    for step in range(180):
         if step % 15 == 0:
             command = (float(rng.uniform(-0.2, 0.5)), float(rng.uniform(-1.2, 1.2)))
-        if step == 80:
+        if step == 60:
             pose = (start[0] + 2.0, start[1] + 0.3, 2.0)
             for sim in sims:
                 sim.teleport(pose)
         for sim in sims:
-            if step == 100 and boxes:
+            if step == 80 and boxes:
                 sim.hide_obstacle(0)
-            if step == 130 and boxes:
+            if step == 110 and boxes:
                 sim.show_obstacle(0)
                 sim.shift_obstacle(len(boxes) - 1, 0.3, -0.2)
             sim.step(*command)

@@ -73,17 +73,20 @@ class _MaskedLidar(Lidar2D):
         #: The beams in the carrier's frame: origin, end, origin, end, ... (2 per beam).
         self._body = shapely.get_coordinates(self._original_geometry)
         #: Each object's boundary segments, by id, with the geometry they were taken from.
-        self._segments: dict[int, tuple[object, np.ndarray, np.ndarray]] = {}
+        self._boundaries: dict[int, tuple[object, np.ndarray, np.ndarray]] = {}
 
     def _get_detected_objects(self, lidar_geometry: object) -> list:
         return [o for o in super()._get_detected_objects(lidar_geometry) if o.id not in self.hidden]
 
     def step(self, state: np.ndarray) -> None:
         """``Lidar2D.step`` without its shapely overhead (the bench sets no noise and reads no
-        velocities): the beams moved with numpy by ``geometry_transform``'s own arithmetic,
-        the candidates from the geometry tree by the beams' bounds (what its query uses), one
-        ``intersects`` for them all, their boundary segments kept while their geometry stays,
-        and :func:`vigia.bench.raycast.cast`. Only plots read the clipped beams; not kept."""
+        velocities): the beams moved with numpy by ``geometry_transform``'s own arithmetic, the
+        objects near them from the geometry tree by the beams' bounds (what its query uses),
+        their boundary segments kept while their geometry stays, the scan cast by
+        :func:`vigia.bench.raycast.cast`. ``Lidar2D`` casts only against the objects the beams
+        meet (a GEOS ``intersects``); every hit that is clear (:data:`raycast.CLEAR`) is on
+        such an object, so only a scan with an unclear nearest hit (a beam grazing a corner or
+        an edge) pays for that test. Only plots read the clipped beams; not kept."""
         self._state = state
         values = np.asarray(state, dtype=float).reshape(-1)
         x, y = values[0], values[1]
@@ -93,40 +96,47 @@ class _MaskedLidar(Lidar2D):
             world = np.column_stack((px * cos_t - py * sin_t + x, px * sin_t + py * cos_t + y))
         origin = world[0]
         directions = (world[1::2] - origin) / self.range_max
-        ranges, hit = raycast.cast(origin, directions, *self._segments_seen(world),
-                                   self.range_max)
+        near = self._near(world)
+        ranges, hit, clear = raycast.cast(origin, directions, *self._segments(near),
+                                          self.range_max)
+        if not clear[hit >= 0].all():
+            beams = shapely.multilinestrings(shapely.linestrings(world.reshape(-1, 2, 2)))
+            met = shapely.intersects(beams, [o._geometry for o in near]) if near else []
+            ranges, hit, _ = raycast.cast(origin, directions, *self._segments(
+                [o for o, m in zip(near, met, strict=True) if m]), self.range_max)
         in_band = (ranges >= self.range_min) & (ranges <= self.range_max)
         self.valid[:] = (hit >= 0) & in_band
         self.range_data[:] = np.clip(ranges, self.range_min, self.range_max)
 
-    def _segments_seen(self, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The boundary segments of the objects the beams (``world``: origin, end per beam)
-        meet, in ``Lidar2D``'s order (the tree's, then each object's own)."""
+    def _near(self, world: np.ndarray) -> list:
+        """The objects whose bounds meet the beams' (``world``: origin, end per beam), in the
+        tree's order, as ``Lidar2D._get_detected_objects`` selects them."""
         tree = self._env_param.GeometryTree
+        if tree is None:
+            return []
         low, high = world.min(axis=0), world.max(axis=0)
-        near = [] if tree is None else [
-            o for o in (self._env_param.objects[i]
-                        for i in tree.query(shapely.box(low[0], low[1], high[0], high[1])))
-            if o._id != self.obj_id and o._geometry_valid and not o.unobstructed
-            and o.id not in self.hidden]
-        if near:
-            beams = shapely.multilinestrings(shapely.linestrings(world.reshape(-1, 2, 2)))
-            met = shapely.intersects(beams, [o._geometry for o in near])
-            parts = [self._boundary(o) for o, m in zip(near, met, strict=True) if m]
-            parts = [p for p in parts if len(p[0])]
-            if parts:
-                return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-        empty = np.empty((0, 2))
-        return empty, empty
+        objects = self._env_param.objects
+        return [o for o in (objects[i] for i in
+                            tree.query(shapely.box(low[0], low[1], high[0], high[1])))
+                if o._id != self.obj_id and o._geometry_valid and not o.unobstructed
+                and o.id not in self.hidden]
+
+    def _segments(self, objects: list) -> tuple[np.ndarray, np.ndarray]:
+        """The boundary segments of ``objects``, in order (each object's as IR-SIM lists them)."""
+        parts = [p for p in (self._boundary(o) for o in objects) if len(p[0])]
+        if not parts:
+            empty = np.empty((0, 2))
+            return empty, empty
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def _boundary(self, obj: object) -> tuple[np.ndarray, np.ndarray]:
         geometry = obj._geometry  # type: ignore[attr-defined]
-        kept = self._segments.get(obj.id)  # type: ignore[attr-defined]
+        kept = self._boundaries.get(obj.id)  # type: ignore[attr-defined]
         if kept is None or kept[0] is not geometry:
             if obj.shape == "map":  # type: ignore[attr-defined]
                 raise NotImplementedError("the bench's lidar has no grid-map objects")
             kept = (geometry, *_boundary_segments([geometry]))
-            self._segments[obj.id] = kept  # type: ignore[attr-defined]
+            self._boundaries[obj.id] = kept  # type: ignore[attr-defined]
         return kept[1], kept[2]
 
 

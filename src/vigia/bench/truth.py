@@ -17,8 +17,6 @@ learning can use labeled runs. Each component is a stated geometric or mechanica
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from vigia.bench.costmap import Costmap, CostmapSpec
@@ -112,13 +110,19 @@ def _crosses(path: np.ndarray, boxes: np.ndarray, margin: float) -> bool:
     """Whether any of the path's points (densified to 5 cm) lies within ``margin`` of a box."""
     if not len(boxes) or len(path) == 0:
         return False
-    steps = np.hypot(*np.diff(path, axis=0).T)
-    pieces = [path[:1]]
-    for a, b, length in zip(path[:-1], path[1:], steps, strict=True):
-        n = max(1, math.ceil(length / 0.05))
-        pieces.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
-    points = np.concatenate(pieces)
+    points = np.concatenate([path[:1], _densified(path, 0.05)])
     x, y = points[:, 0:1], points[:, 1:2]
     inside = ((x >= boxes[:, 0] - margin) & (x <= boxes[:, 2] + margin)
               & (y >= boxes[:, 1] - margin) & (y <= boxes[:, 3] + margin))
     return bool(inside.any())
+
+
+def _densified(path: np.ndarray, spacing: float) -> np.ndarray:
+    """Each segment ``a -> b`` of ``path`` as its ``n = ceil(length / spacing)`` (at least 1)
+    points ``a + (b - a) * k / n``, ``k = 1..n``, all segments at once."""
+    a, b = path[:-1], path[1:]
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    counts = np.maximum(1, np.ceil(steps / spacing)).astype(np.int64)
+    segment = np.repeat(np.arange(len(a)), counts)
+    k = np.arange(1, len(segment) + 1) - np.repeat(np.cumsum(counts) - counts, counts)
+    return a[segment] + (b - a)[segment] * (k / counts[segment])[:, None]
