@@ -20,6 +20,8 @@ from vigia.bench.simulation import RobotSpec
 from vigia.monitors.geometry import HEADINGS, MARGIN, free_distance, wrap_angle
 
 ALL_ROUND = np.radians(np.arange(-180.0, 180.0, 15.0))
+#: Straight ahead among :data:`HEADINGS` (its room is the slowing's, computed once a step).
+AHEAD = int(np.flatnonzero(HEADINGS == 0.0)[0])
 
 
 def scan_points(angles: np.ndarray, ranges: np.ndarray, range_max: float) -> np.ndarray:
@@ -75,18 +77,15 @@ class PathFollower:
         open_ = np.flatnonzero(room >= wanted)
         heading = float(HEADINGS[open_[np.argmin(np.abs(HEADINGS[open_] - bearing))]]
                         if open_.size else HEADINGS[np.argmax(room)])
-        return self._drive(heading, min(robot.max_speed, max(0.6 * to_goal, 0.05)), points)
+        return self._drive(heading, min(robot.max_speed, max(0.6 * to_goal, 0.05)),
+                           float(room[AHEAD]))
 
-    def _ahead(self, points: np.ndarray) -> float:
-        return float(free_distance(points, np.zeros(1), self.half_width,
-                                   self.robot.lidar_range)[0])
-
-    def _drive(self, heading: float, speed: float, points: np.ndarray) -> tuple[float, float]:
-        """Turn towards ``heading`` (robot frame), forward at up to ``speed`` as room allows."""
+    def _drive(self, heading: float, speed: float, ahead: float) -> tuple[float, float]:
+        """Turn towards ``heading`` (robot frame), forward at up to ``speed`` as the room
+        ``ahead`` (straight ahead) allows."""
         spec, turn = self.spec, self.robot.max_turn
         w = float(np.clip(spec.turn_gain * heading, -turn, turn))
         if abs(heading) > spec.turn_in_place:
             return 0.0, w
-        room = (self._ahead(points) - spec.stop_distance) / (spec.slow_distance
-                                                             - spec.stop_distance)
+        room = (ahead - spec.stop_distance) / (spec.slow_distance - spec.stop_distance)
         return speed * float(np.clip(room, 0.0, 1.0)) * max(0.0, math.cos(heading)), w

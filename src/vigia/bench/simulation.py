@@ -39,6 +39,7 @@ with contextlib.redirect_stdout(io.StringIO()):  # IR-SIM prints its matplotlib 
     _boundary_segments = require("bench", "irsim.lib.algorithm.ray_casting_2d").boundary_segments
     _contact = require("bench", "irsim.lib.algorithm.contact")
 shapely = require("bench", "shapely")
+STRtree = require("bench", "shapely.strtree").STRtree
 
 
 @dataclass(frozen=True)
@@ -179,6 +180,7 @@ class Simulation:
             self.env = irsim.make(str(world), headless=True, log_level="ERROR",
                                   seed=int(rng.integers(2**31)))
         self._robot = self.env.robot
+        self._static: object | None = None
         if self.env.objects[0] is not self._robot or len(self.env.robot_list) != 1:
             raise AssertionError("the bench's step needs the robot as IR-SIM's only robot, first")
         walls = len(config["obstacle"]) - len(obstacles)
@@ -229,17 +231,22 @@ class Simulation:
         env, robot = self.env, self._robot
         env._bind_config()
         robot.step(np.array([[v], [w]]), sensor_step=False)
-        env.build_tree()
         # EnvBase._contact_candidates for the robot's pairs (the robot is object 0, so it is
         # every pair's first): static-static pairs are dropped by the solver unsolved, and the
-        # robot's keep their order (the solver sorts them stably by distance from the walls)
+        # robot's keep their order (the solver sorts them stably by distance from the walls),
+        # which is the order of the tree IR-SIM builds after the kinematic step. With nothing
+        # within the margin there are no pairs, and no tree is needed (the lidar's query skips
+        # the robot, whose old bounds the tree then holds).
         margin = env._contact_margin()
-        tree, objects = env._env_param.GeometryTree, env.objects
+        objects = env.objects
         x0, y0, x1, y1 = robot._geometry.bounds
         grown = shapely.box(x0 - margin, y0 - margin, x1 + margin, y1 + margin)
-        _, others = tree.query(np.array([grown], dtype=object))
-        touching = [robot] + [objects[j] for j in others.tolist()
-                              if j > 0 and not objects[j].unobstructed]
+        touching = [robot]
+        if self._static_tree().query(grown).size:
+            env.build_tree()
+            _, others = env._env_param.GeometryTree.query(np.array([grown], dtype=object))
+            touching += [objects[j] for j in others.tolist()
+                         if j > 0 and not objects[j].unobstructed]
         for obj in touching:
             obj.contact.clear()
         if len(touching) > 1:
@@ -252,6 +259,12 @@ class Simulation:
         robot.sensor_step()
         env._world.step(objects)
         self.time += self.step_time
+
+    def _static_tree(self) -> object:
+        """A geometry tree of every object but the robot (they do not move by themselves)."""
+        if self._static is None:
+            self._static = STRtree([o.geometry for o in self.env.objects[1:]])
+        return self._static
 
     def scan(self) -> tuple[np.ndarray, np.ndarray]:
         """Beam angles (robot frame) and noisy ranges (``lidar_range`` where nothing is hit)."""
@@ -269,11 +282,13 @@ class Simulation:
         """Take the scenario's obstacle ``index`` out of the world (it disappears)."""
         if self.obstacle_present(index):
             self.env.delete_object(self.obstacles[index].id)
+            self._static = None
 
     def show_obstacle(self, index: int) -> None:
         """Put the scenario's obstacle ``index`` back into the world (it appears)."""
         if not self.obstacle_present(index):
             self.env.add_object(self.obstacles[index])
+            self._static = None
 
     def obstacle_present(self, index: int) -> bool:
         return self.obstacles[index] in self.env.objects
@@ -283,6 +298,7 @@ class Simulation:
         self._shift[index] = self._shift[index] + (dx, dy)
         self.obstacles[index].set_state([*self._shift[index], 0.0])
         self.env.build_tree()
+        self._static = None
 
     def obstacle_box(self, index: int) -> tuple[float, float, float, float]:
         """Where the scenario's obstacle ``index`` is now: its box's bounds."""
