@@ -39,6 +39,7 @@ with contextlib.redirect_stdout(io.StringIO()):  # IR-SIM prints its matplotlib 
     _boundary_segments = require("bench", "irsim.lib.algorithm.ray_casting_2d").boundary_segments
     _contact = require("bench", "irsim.lib.algorithm.contact")
 shapely = require("bench", "shapely")
+STRtree = require("bench", "shapely.strtree").STRtree
 
 
 @dataclass(frozen=True)
@@ -73,17 +74,20 @@ class _MaskedLidar(Lidar2D):
         #: The beams in the carrier's frame: origin, end, origin, end, ... (2 per beam).
         self._body = shapely.get_coordinates(self._original_geometry)
         #: Each object's boundary segments, by id, with the geometry they were taken from.
-        self._segments: dict[int, tuple[object, np.ndarray, np.ndarray]] = {}
+        self._boundaries: dict[int, tuple[object, np.ndarray, np.ndarray]] = {}
 
     def _get_detected_objects(self, lidar_geometry: object) -> list:
         return [o for o in super()._get_detected_objects(lidar_geometry) if o.id not in self.hidden]
 
     def step(self, state: np.ndarray) -> None:
         """``Lidar2D.step`` without its shapely overhead (the bench sets no noise and reads no
-        velocities): the beams moved with numpy by ``geometry_transform``'s own arithmetic,
-        the candidates from the geometry tree by the beams' bounds (what its query uses), one
-        ``intersects`` for them all, their boundary segments kept while their geometry stays,
-        and :func:`vigia.bench.raycast.cast`. Only plots read the clipped beams; not kept."""
+        velocities): the beams moved with numpy by ``geometry_transform``'s own arithmetic, the
+        objects near them from the geometry tree by the beams' bounds (what its query uses),
+        their boundary segments kept while their geometry stays, the scan cast by
+        :func:`vigia.bench.raycast.cast`. ``Lidar2D`` casts only against the objects the beams
+        meet (a GEOS ``intersects``); every hit that is clear (:data:`raycast.CLEAR`) is on
+        such an object, so only a scan with an unclear nearest hit (a beam grazing a corner or
+        an edge) pays for that test. Only plots read the clipped beams; not kept."""
         self._state = state
         values = np.asarray(state, dtype=float).reshape(-1)
         x, y = values[0], values[1]
@@ -93,40 +97,47 @@ class _MaskedLidar(Lidar2D):
             world = np.column_stack((px * cos_t - py * sin_t + x, px * sin_t + py * cos_t + y))
         origin = world[0]
         directions = (world[1::2] - origin) / self.range_max
-        ranges, hit = raycast.cast(origin, directions, *self._segments_seen(world),
-                                   self.range_max)
+        near = self._near(world)
+        ranges, hit, clear = raycast.cast(origin, directions, *self._segments(near),
+                                          self.range_max)
+        if not clear[hit >= 0].all():
+            beams = shapely.multilinestrings(shapely.linestrings(world.reshape(-1, 2, 2)))
+            met = shapely.intersects(beams, [o._geometry for o in near]) if near else []
+            ranges, hit, _ = raycast.cast(origin, directions, *self._segments(
+                [o for o, m in zip(near, met, strict=True) if m]), self.range_max)
         in_band = (ranges >= self.range_min) & (ranges <= self.range_max)
         self.valid[:] = (hit >= 0) & in_band
         self.range_data[:] = np.clip(ranges, self.range_min, self.range_max)
 
-    def _segments_seen(self, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The boundary segments of the objects the beams (``world``: origin, end per beam)
-        meet, in ``Lidar2D``'s order (the tree's, then each object's own)."""
+    def _near(self, world: np.ndarray) -> list:
+        """The objects whose bounds meet the beams' (``world``: origin, end per beam), in the
+        tree's order, as ``Lidar2D._get_detected_objects`` selects them."""
         tree = self._env_param.GeometryTree
+        if tree is None:
+            return []
         low, high = world.min(axis=0), world.max(axis=0)
-        near = [] if tree is None else [
-            o for o in (self._env_param.objects[i]
-                        for i in tree.query(shapely.box(low[0], low[1], high[0], high[1])))
-            if o._id != self.obj_id and o._geometry_valid and not o.unobstructed
-            and o.id not in self.hidden]
-        if near:
-            beams = shapely.multilinestrings(shapely.linestrings(world.reshape(-1, 2, 2)))
-            met = shapely.intersects(beams, [o._geometry for o in near])
-            parts = [self._boundary(o) for o, m in zip(near, met, strict=True) if m]
-            parts = [p for p in parts if len(p[0])]
-            if parts:
-                return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
-        empty = np.empty((0, 2))
-        return empty, empty
+        objects = self._env_param.objects
+        return [o for o in (objects[i] for i in
+                            tree.query(shapely.box(low[0], low[1], high[0], high[1])))
+                if o._id != self.obj_id and o._geometry_valid and not o.unobstructed
+                and o.id not in self.hidden]
+
+    def _segments(self, objects: list) -> tuple[np.ndarray, np.ndarray]:
+        """The boundary segments of ``objects``, in order (each object's as IR-SIM lists them)."""
+        parts = [p for p in (self._boundary(o) for o in objects) if len(p[0])]
+        if not parts:
+            empty = np.empty((0, 2))
+            return empty, empty
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
     def _boundary(self, obj: object) -> tuple[np.ndarray, np.ndarray]:
         geometry = obj._geometry  # type: ignore[attr-defined]
-        kept = self._segments.get(obj.id)  # type: ignore[attr-defined]
+        kept = self._boundaries.get(obj.id)  # type: ignore[attr-defined]
         if kept is None or kept[0] is not geometry:
             if obj.shape == "map":  # type: ignore[attr-defined]
                 raise NotImplementedError("the bench's lidar has no grid-map objects")
             kept = (geometry, *_boundary_segments([geometry]))
-            self._segments[obj.id] = kept  # type: ignore[attr-defined]
+            self._boundaries[obj.id] = kept  # type: ignore[attr-defined]
         return kept[1], kept[2]
 
 
@@ -169,6 +180,7 @@ class Simulation:
             self.env = irsim.make(str(world), headless=True, log_level="ERROR",
                                   seed=int(rng.integers(2**31)))
         self._robot = self.env.robot
+        self._static: object | None = None
         if self.env.objects[0] is not self._robot or len(self.env.robot_list) != 1:
             raise AssertionError("the bench's step needs the robot as IR-SIM's only robot, first")
         walls = len(config["obstacle"]) - len(obstacles)
@@ -219,17 +231,22 @@ class Simulation:
         env, robot = self.env, self._robot
         env._bind_config()
         robot.step(np.array([[v], [w]]), sensor_step=False)
-        env.build_tree()
         # EnvBase._contact_candidates for the robot's pairs (the robot is object 0, so it is
         # every pair's first): static-static pairs are dropped by the solver unsolved, and the
-        # robot's keep their order (the solver sorts them stably by distance from the walls)
+        # robot's keep their order (the solver sorts them stably by distance from the walls),
+        # which is the order of the tree IR-SIM builds after the kinematic step. With nothing
+        # within the margin there are no pairs, and no tree is needed (the lidar's query skips
+        # the robot, whose old bounds the tree then holds).
         margin = env._contact_margin()
-        tree, objects = env._env_param.GeometryTree, env.objects
+        objects = env.objects
         x0, y0, x1, y1 = robot._geometry.bounds
         grown = shapely.box(x0 - margin, y0 - margin, x1 + margin, y1 + margin)
-        _, others = tree.query(np.array([grown], dtype=object))
-        touching = [robot] + [objects[j] for j in others.tolist()
-                              if j > 0 and not objects[j].unobstructed]
+        touching = [robot]
+        if self._static_tree().query(grown).size:
+            env.build_tree()
+            _, others = env._env_param.GeometryTree.query(np.array([grown], dtype=object))
+            touching += [objects[j] for j in others.tolist()
+                         if j > 0 and not objects[j].unobstructed]
         for obj in touching:
             obj.contact.clear()
         if len(touching) > 1:
@@ -242,6 +259,12 @@ class Simulation:
         robot.sensor_step()
         env._world.step(objects)
         self.time += self.step_time
+
+    def _static_tree(self) -> object:
+        """A geometry tree of every object but the robot (they do not move by themselves)."""
+        if self._static is None:
+            self._static = STRtree([o.geometry for o in self.env.objects[1:]])
+        return self._static
 
     def scan(self) -> tuple[np.ndarray, np.ndarray]:
         """Beam angles (robot frame) and noisy ranges (``lidar_range`` where nothing is hit)."""
@@ -259,11 +282,13 @@ class Simulation:
         """Take the scenario's obstacle ``index`` out of the world (it disappears)."""
         if self.obstacle_present(index):
             self.env.delete_object(self.obstacles[index].id)
+            self._static = None
 
     def show_obstacle(self, index: int) -> None:
         """Put the scenario's obstacle ``index`` back into the world (it appears)."""
         if not self.obstacle_present(index):
             self.env.add_object(self.obstacles[index])
+            self._static = None
 
     def obstacle_present(self, index: int) -> bool:
         return self.obstacles[index] in self.env.objects
@@ -273,6 +298,7 @@ class Simulation:
         self._shift[index] = self._shift[index] + (dx, dy)
         self.obstacles[index].set_state([*self._shift[index], 0.0])
         self.env.build_tree()
+        self._static = None
 
     def obstacle_box(self, index: int) -> tuple[float, float, float, float]:
         """Where the scenario's obstacle ``index`` is now: its box's bounds."""
