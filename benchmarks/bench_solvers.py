@@ -151,7 +151,8 @@ def compare_table(args: argparse.Namespace) -> list[str]:
            if f"sarsop {model_path(name, args.corpus).stem} {t:g}" in done}
     source = "; ".join(
         f"SARSOP's {t:g} s: " + ("pomdpsol --timeout run here, this session" if t in ran
-                                 else "sarsop-60s.tsv (this machine; converged ones: index.tsv)")
+                                 else "sarsop-60s.tsv (this machine; converged ones: index.tsv)"
+                                 if t == 60 else "not run (no --sarsop)")
         for t in checkpoints)
     lines = [f"CPU-second limits; HSVI2's lower bound at {checkpoints[0]:g} s read from its "
              f"{checkpoints[1]:g} s run; {source}; load average {min(loads, default=0):.1f} "
