@@ -66,6 +66,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--doc", type=Path, help="write the table into this file's markers")
     args = parser.parse_args()
+    load_start = os.getloadavg()[0]
     domain, lock = claim_domain()
     folder = Path(tempfile.mkdtemp(prefix="bench-ros-"))
     env = localhost_environment(domain, folder=folder)
@@ -149,6 +150,7 @@ def main() -> None:
     one_way = statistics.median(pings) / 2 * 1e3 if pings else float("nan")
     p99 = ms[min(len(ms) - 1, round(0.99 * (len(ms) - 1)))]
     load = os.getloadavg()[0]
+    n_cpu = os.cpu_count()
     rows = [
         ("step end -> /vigia/decision, median", f"{statistics.median(ms):.2f} ms",
          f"{statistics.median(ms) / one_way:.1f}x"),
@@ -158,9 +160,12 @@ def main() -> None:
          f"{cpu / base_cpu:.1f}x" if base_cpu > 0 else "-"),
         ("baseline: bare rclpy node, same topics", f"{100 * base_cpu:.1f} % of a core", "1.0x"),
     ]
-    text = (f"{len(ms)} decisions over {wall:.0f} s of wall time; load average {load:.1f} on "
-            f"{os.cpu_count()} cores (a shared machine)\n\n| measure | value | vs baseline |\n"
-            "| --- | --- | --- |\n" + "".join(f"| {a} | {b} | {c} |\n" for a, b, c in rows))
+    text = (f"{len(ms)} decisions over {wall:.0f} s of wall time; 1-minute load average "
+            f"{load_start:.1f} at the start and {load:.1f} at the end on {n_cpu} cores (a shared "
+            "machine). Latencies are wall time (both ends read the same system clock); CPU is "
+            "the process's user and system time over that wall time.\n\n"
+            "| measure | value | vs baseline |\n| --- | --- | --- |\n"
+            + "".join(f"| {a} | {b} | {c} |\n" for a, b, c in rows))
     print(text)
     if args.doc is not None:
         write_between(args.doc, BEGIN, END, text)

@@ -91,11 +91,14 @@ def command(s: Telemetry, types: Mapping[str, Any] = T) -> Any:
 
 
 def plan(t: float, path: np.ndarray, frame: str = "map", types: Mapping[str, Any] = T) -> Any:
-    """A plan ``(N, 2)`` as ``nav_msgs/msg/Path``."""
-    return types[PATH](header=header(t, frame, types), poses=[
-        types[POSE_STAMPED](header=header(t, frame, types),
-                            pose=pose(float(x), float(y), 0.0, types))
-        for x, y in path])
+    """A plan ``(N, 2)`` as ``nav_msgs/msg/Path`` (its poses share one header and heading: a
+    message is copied when it is written)."""
+    head, point = header(t, frame, types), types["geometry_msgs/msg/Point"]
+    pose_type, stamped = types["geometry_msgs/msg/Pose"], types[POSE_STAMPED]
+    level = types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)
+    return types[PATH](header=head, poses=[
+        stamped(header=head, pose=pose_type(position=point(x=x, y=y, z=0.0), orientation=level))
+        for x, y in np.asarray(path, dtype=np.float64).tolist()])
 
 
 def goal(t: float, xy: tuple[float, float], frame: str = "map",

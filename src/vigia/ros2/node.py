@@ -61,6 +61,10 @@ _EPSILON = 1e-6
 _FLOWING = 0.5
 #: At most this many callbacks run after the clock reaches a tick (the messages of that instant).
 _DRAIN = 50
+#: Wall seconds of one wait for callbacks on a simulated clock. Always the same: rclpy's executor
+#: reuses its wait set (every entity of the node) while the arguments stay the same, and runs
+#: every callback ready in one wait; a new timeout each call would build it anew per message.
+_POLL = 0.05
 
 
 class RobotGoneError(AdapterError):
@@ -160,7 +164,7 @@ class RosClock:
         simulation published for time ``t`` (its odometry stamped ``t``) before the tick runs."""
         deadline = time.monotonic() + self.config.timeouts.settle
         while self.sim and not self.settled(t) and time.monotonic() < deadline:
-            self.spin(0.01)
+            self.spin(_POLL)
         self.drain()
 
     def sleep_until(self, t: float) -> None:
@@ -176,7 +180,7 @@ class RosClock:
             left = deadline - time.monotonic()
             if left <= 0:
                 return  # bounded: the adapter's next hook tells why
-            self.spin(min(left, 0.05 if self.sim else t - now))
+            self.spin(_POLL if self.sim else min(left, t - now))
 
 
 @dataclass

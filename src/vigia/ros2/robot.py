@@ -51,6 +51,9 @@ AMCL_QOS = QoS("reliable", "transient_local", 1)
 #: In lockstep, wall seconds a step waits for the supervisor's heartbeat (a loaded machine may
 #: hold a process that long); three such silences in a row and the supervisor is gone.
 LOCKSTEP_TIMEOUT = 30.0
+#: Wall seconds of one wait for the heartbeat: always the same, so that rclpy's executor keeps its
+#: wait set and runs every ready callback of one wait (see vigia.ros2.node).
+POLL = 0.05
 
 
 class BaseCommand(Behavior):
@@ -246,7 +249,7 @@ class BenchRobot:
                     self._missed += 1
                     self.lockstep = self._missed < 3  # three long silences: it is gone
                 return
-            self.executor.spin_once(timeout_sec=min(left, 0.05))
+            self.executor.spin_once(timeout_sec=POLL)
         self._missed = 0
         for _ in range(20):  # the tick's commands, sent before its heartbeat
             before = self._callbacks
