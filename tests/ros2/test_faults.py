@@ -90,7 +90,8 @@ class ScriptedRobot(threading.Thread):
             clock_pub.publish(ros_type("rosgraph_msgs/msg/Clock")(
                 clock=m.stamp(self.clock(t), TYPES)))
             deadline = time.monotonic() + 5.0
-            while waits[0] < t + 0.1 - 1e-6 and time.monotonic() < deadline:  # lockstep
+            while waits[0] < t + 0.1 - 1e-6 and time.monotonic() < deadline \
+                    and not self.stop.is_set():  # lockstep, until the test ends
                 executor.spin_once(timeout_sec=0.01)
 
     def close(self) -> None:

@@ -217,7 +217,10 @@ class RosAdapter:
         self._pending: list[Telemetry] = []
         self._frame = m.OdomToMap()
         self._cmd = (NAN, NAN)
-        self._plan: np.ndarray | None = None
+        self._plan: np.ndarray | None = None  # the last plan with points (the actions')
+        #: The last plan as it came, for the samples: empty (no points) says the planner found
+        #: no path (the NVP monitor's symptom), ``None`` before any plan.
+        self._published_plan: np.ndarray | None = None
         self._plan_count = 0
         self._goal_msg: Any = None
         self._goal_at = -math.inf  # when a new goal last came
@@ -283,7 +286,8 @@ class RosAdapter:
         self._pose = x, y, theta = self._frame.to_map(self._odom)
         twist = msg.twist.twist
         self._pending.append(Telemetry(self._odom_t, x, y, theta, twist.linear.x,
-                                       twist.angular.z, self._cmd[0], self._cmd[1], self._plan,
+                                       twist.angular.z, self._cmd[0], self._cmd[1],
+                                       self._published_plan,
                                        self._goal_xy()))
 
     def _on_pose(self, msg: Any) -> None:
@@ -298,6 +302,7 @@ class RosAdapter:
     def _on_plan(self, msg: Any) -> None:
         self._heard()
         points = m.path_points(msg)
+        self._published_plan = points
         self._plan = points if len(points) else None
         self._plan_count += 1
 

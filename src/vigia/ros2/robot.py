@@ -390,7 +390,8 @@ class BenchRobot:
         world = self.world
         est = world.nav.pose
         s = Telemetry(world.time if t is None else t, float(est[0]), float(est[1]),
-                      float(est[2]), 0.0, 0.0, 0.0, 0.0, world.nav.path, world.nav.goal)
+                      float(est[2]), 0.0, 0.0, 0.0, 0.0, world.nav.published_plan,
+                      world.nav.goal)
         self._publish_sample(s, drove=False)
 
     def serve(self, *, wait: float = 0.0, linger: float = 2.0) -> dict[str, object]:
