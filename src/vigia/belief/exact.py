@@ -26,12 +26,18 @@ from vigia.belief.kernel import (
     LAST,
     PARALLEL_GROUP,
     group_by_action,
+    kronecker_chain,
     kronecker_factors,
     pack,
     plan,
+    slp_vectorized,
+    tile_batch,
+    tile_plan,
     update_group,
     update_group_serial,
     update_one,
+    update_tiles,
+    update_tiles_serial,
 )
 from vigia.errors import ImpossibleObservationError, VigiaError
 from vigia.model import POMDP
@@ -126,13 +132,20 @@ class BeliefUpdater:
             sp.csr_array(sp.csr_array(t).T) if self._sparse else model.dense_T(a)
             for a, t in enumerate(model.T)
         ]
+        chains = [None if self._sparse else kronecker_chain(model.dense_T(a))
+                  for a in range(model.num_actions)]
         #: Per action, the kernel's passes (None: a BLAS or sparse product instead).
-        self.plans = [None if self._sparse else plan(model.dense_T(a))
-                      for a in range(model.num_actions)]
+        self.plans = [None if chain is None else plan(model.dense_T(a), chain)
+                      for a, chain in enumerate(chains)]
+        #: Per action, the tile kernel's passes (batches use it where no action has None).
+        self.tile_plans = [None if chain is None else tile_plan(model.dense_T(a), chain)
+                           for a, chain in enumerate(chains)]
         #: Row ``a * Z + z`` is the column ``O[a][:, z]``.
         columns = np.ascontiguousarray(
             np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]))
         self._ints, self._floats = pack(self.plans, columns, self.num_observations)
+        self._tiles = None if None in self.tile_plans else pack(
+            self.tile_plans, columns, self.num_observations)
         self._scratch = np.empty(0)
 
     # -- indices ---------------------------------------------------------------------------
@@ -294,15 +307,19 @@ class BeliefUpdater:
             raise VigiaError(f"{B} beliefs need {B} actions and {B} observations, got "
                              f"shapes {actions.shape} and {observations.shape}")
         A, Z = self.model.num_actions, self.num_observations
-        order, bounds = group_by_action(actions, observations, A, Z)
-        if bounds[0] < 0:
-            raise VigiaError(f"actions must lie in 0..{A - 1} and observations in 0..{Z - 1}")
         out = np.empty((B, self.num_states))
-        failed = []
-        for a in np.flatnonzero(np.diff(bounds)):
-            rows = order[bounds[a]:bounds[a + 1]]
-            status = self._group(beliefs, rows, int(a), observations[rows], out, rows)
-            failed.extend(rows[status != 0])
+        if self._tiles is not None:
+            failed = self._update_tiles(beliefs, actions, observations, out)
+        else:
+            order, bounds = group_by_action(actions, observations, A, Z)
+            if bounds[0] < 0:
+                raise VigiaError(f"actions must lie in 0..{A - 1} and observations in "
+                                 f"0..{Z - 1}")
+            failed = []
+            for a in np.flatnonzero(np.diff(bounds)):
+                rows = order[bounds[a]:bounds[a + 1]]
+                status = self._group(beliefs, rows, int(a), observations[rows], out, rows)
+                failed.extend(rows[status != 0])
         for i in sorted(failed):
             if not np.all(np.isfinite(beliefs[i])):
                 raise VigiaError(f"belief {i} of the batch has non-finite entries")
@@ -310,3 +327,22 @@ class BeliefUpdater:
             self._impossible(self._why_impossible(beliefs[i], a, z, i))
             out[i] = self.predict(beliefs[i], a)
         return out
+
+    def _update_tiles(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray,
+                      out: np.ndarray) -> np.ndarray:
+        """The batch through the tile kernel into ``out``; the rows that failed (impossible
+        or not finite), for the caller to explain."""
+        A, Z = self.model.num_actions, self.num_observations
+        ints, floats = self._tiles
+        with slp_vectorized():
+            order, tiles = tile_batch(actions, observations, A, Z)
+            if len(order) and order[0] < 0:
+                raise VigiaError(f"actions must lie in 0..{A - 1} and observations in "
+                                 f"0..{Z - 1}")
+            status = np.empty(len(beliefs), dtype=np.int64)
+            if len(beliefs) >= PARALLEL_GROUP:
+                update_tiles(beliefs, order, tiles, ints, floats, out, status,
+                             min(len(tiles), 8 * numba.get_num_threads()))
+            else:
+                update_tiles_serial(beliefs, order, tiles, ints, floats, out, status, 1)
+        return np.flatnonzero(status)

@@ -16,11 +16,16 @@ to a compiled function costs about 0.4 us to pass: the single update stays near 
 
 from __future__ import annotations
 
+import contextlib
 import itertools
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numba
+import numba.core.config
 import numpy as np
+
+from vigia.belief._lanes import CONTRACT, TILE, row1, row1_add, row2, row3, row4, row4_add
 
 #: Pass kinds: along an axis with ``inner`` > 1 (vectorized over inner), along the last axis
 #: (rows of ``k``, vectorized over the factor's row), or one sparse product (no factors).
@@ -117,11 +122,12 @@ class Pass:
         return self.outer * nnz * self.inner / LANES + 2 * self.outer * k
 
 
-def plan(T: np.ndarray) -> list[Pass] | None:
+def plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pass] | None:
     """The passes that compute ``b T`` cheapest (factors that are identities need none), or
-    None where plain BLAS is cheaper (a dense transition without factors)."""
+    None where plain BLAS is cheaper (a dense transition without factors). ``chain``:
+    :func:`kronecker_chain` ``(T)`` where known."""
     S = len(T)
-    chain = kronecker_chain(T)
+    chain = kronecker_chain(T) if chain is None else chain
     if len(chain) == 1:
         if np.count_nonzero(T) > SPARSE_PASS_DENSITY * S * S:
             return None
@@ -145,6 +151,24 @@ def plan(T: np.ndarray) -> list[Pass] | None:
         if best is None or sum(p.cost for p in passes) < sum(p.cost for p in best):
             best = passes
     return best
+
+
+def tile_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pass] | None:
+    """The passes of the tile kernel: every Kronecker factor of ``T`` that is no identity its
+    own pass (on a tile each costs ``S / k`` times its non-zeros in lane operations, whatever
+    its stride, so that merging factors never pays), a sparse ``T`` without factors one pass;
+    None for a dense ``T`` without factors. ``chain`` as for :func:`plan`."""
+    S = len(T)
+    chain = kronecker_chain(T) if chain is None else chain
+    if len(chain) == 1:
+        return None if np.count_nonzero(T) > SPARSE_PASS_DENSITY * S * S else [
+            Pass(1, T, 1, SPARSE)]
+    passes, outer = [], 1
+    for f in chain:
+        if not np.array_equal(f, np.eye(len(f))):
+            passes.append(Pass(outer, f, S // (outer * len(f)), AXIS))
+        outer *= len(f)
+    return passes
 
 
 def pack(plans: list[list[Pass] | None], columns: np.ndarray, num_observations: int
@@ -319,3 +343,198 @@ def group_by_action(actions, observations, A, Z):  # pragma: no cover (compiled)
         order[at[actions[i]]] = i
         at[actions[i]] += 1
     return order, bounds
+
+
+# -- the tile kernel: a batch, TILE beliefs of one (action, observation) at a time --------------
+
+
+@contextlib.contextmanager
+def slp_vectorized() -> Iterator[None]:
+    """Numba with LLVM's SLP vectorizer on (off by default) inside the block: what compiles
+    there packs the tile kernel's lane statements (:mod:`vigia.belief._lanes`) into machine
+    vectors (measured 2 to 3 times faster than without)."""
+    before = numba.core.config.SLP_VECTORIZE
+    numba.core.config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        numba.core.config.SLP_VECTORIZE = before
+
+
+_T, _3, _4 = np.uint64(TILE), np.uint64(3), np.uint64(4)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _zero_row(dst, d):  # pragma: no cover (compiled)
+    for w in range(_T):
+        dst[d + w] = 0.0
+
+
+@numba.njit(cache=True, nogil=True, fastmath=CONTRACT, inline="always")
+def _tile_pass(src, dst, ints, floats, p):  # pragma: no cover (compiled)
+    """Pass ``p`` (entries sorted by output ``j``) from the tile ``src`` into ``dst``: each
+    output row computed once from its entries' input rows, up to four per helper."""
+    row = _H + ints[_0] + _1 + _F * p
+    outer, k, inner = ints[row], ints[row + _1], ints[row + _2]
+    e0, e1, lj = ints[row + _4], ints[row + np.uint64(5)], ints[row + _2 * _3]
+    n_entries = e1 - e0
+    span = inner * _T
+    for o in range(outer):
+        e = _0
+        for j in range(k):
+            f = e
+            while f < n_entries and ints[lj + _2 * f + _1] == j:
+                f += _1
+            n = f - e
+            base = o * k * span
+            d = base + j * span
+            if n == _0:  # an output no entry reaches
+                for i in range(span):
+                    dst[d + i] = 0.0
+                continue
+            s0, v0 = base + ints[lj + _2 * e] * span, floats[e0 + e]
+            if n == _1:
+                for i in range(_0, span, _T):
+                    row1(dst, d + i, src, s0 + i, v0)
+            elif n == _2:
+                s1, v1 = base + ints[lj + _2 * e + _2] * span, floats[e0 + e + _1]
+                for i in range(_0, span, _T):
+                    row2(dst, d + i, src, s0 + i, s1 + i, v0, v1)
+            elif n == _3:
+                s1, v1 = base + ints[lj + _2 * e + _2] * span, floats[e0 + e + _1]
+                s2, v2 = base + ints[lj + _2 * e + _4] * span, floats[e0 + e + _2]
+                for i in range(_0, span, _T):
+                    row3(dst, d + i, src, s0 + i, s1 + i, s2 + i, v0, v1, v2)
+            else:
+                for i in range(_0, span, _T):
+                    _many(dst, d + i, src, ints, floats, e0, lj, e, f, base + i, span)
+            e = f
+
+
+@numba.njit(cache=True, nogil=True, fastmath=CONTRACT, inline="always")
+def _many(dst, d, src, ints, floats, e0, lj, e, f, off, span):  # pragma: no cover (compiled)
+    """Output row ``d`` from entries ``e..f`` (four or more): four at a time, then one."""
+    g = e
+    while g + _4 <= f:
+        q = lj + _2 * g
+        s0, s1 = off + ints[q] * span, off + ints[q + _2] * span
+        s2, s3 = off + ints[q + _4] * span, off + ints[q + _2 * _3] * span
+        v0, v1, v2, v3 = (floats[e0 + g], floats[e0 + g + _1], floats[e0 + g + _2],
+                          floats[e0 + g + _3])
+        if g == e:
+            row4(dst, d, src, s0, s1, s2, s3, v0, v1, v2, v3)
+        else:
+            row4_add(dst, d, src, s0, s1, s2, s3, v0, v1, v2, v3)
+        g += _4
+    while g < f:
+        row1_add(dst, d, src, off + ints[lj + _2 * g] * span, floats[e0 + g])
+        g += _1
+
+
+@numba.njit(cache=True, nogil=True, fastmath=CONTRACT, inline="always")
+def _observe_tile(x, floats, column, S, tot):  # pragma: no cover (compiled)
+    """The tile ``x`` times the observation's column ``floats[column:column + S]`` in place;
+    ``tot`` the sum of each lane."""
+    _zero_row(tot, _0)
+    for s in range(S):
+        q = s * _T
+        row1(x, q, x, q, floats[column + s])
+        row1_add(tot, _0, x, q, 1.0)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _tile_in(flat_in, order, start, count, S, x):  # pragma: no cover (compiled)
+    """Beliefs ``order[start:start + count]`` of ``flat_in`` (rows of ``S``) into the tile
+    ``x``, state-major; the lanes past ``count`` zero."""
+    for w in range(count):
+        at = np.uint64(order[start + w]) * S
+        for s in range(S):
+            x[s * _T + w] = flat_in[at + s]
+    for w in range(count, _T):
+        for s in range(S):
+            x[s * _T + w] = 0.0
+
+
+@numba.njit(cache=True, nogil=True, fastmath=CONTRACT, inline="always")
+def _tile_out(x, floats, column, S, scale, rows, order, start, count, flat_out, status
+              ):  # pragma: no cover (compiled)
+    """The tile ``x`` observed (column ``floats[column:]``) and normalized, lane ``w`` into
+    row ``order[start + w]`` of ``flat_out`` (rows of ``S``; ``rows`` gets their offsets), with
+    its status (0 done, 1 failed). State by state, so that the reads are contiguous: a gather
+    of strided reads (lane by lane) ran 2 to 3 times slower on this machine."""
+    _observe_tile(x, floats, column, S, scale)
+    for w in range(_T):
+        total = scale[w]
+        done = total > 0.0 and total < np.inf
+        scale[w] = 1.0 / total if done else 1.0
+        if w < count:
+            rows[w] = np.uint64(order[start + w]) * S
+            status[order[start + w]] = 0 if done else 1
+    for s in range(S):
+        q = s * _T
+        for w in range(count):
+            flat_out[rows[w] + s] = x[q + w] * scale[w]
+
+
+def _update_tiles(beliefs, order, tiles, ints, floats, out, status, chunks
+                  ):  # pragma: no cover (compiled)
+    """Eq. 6 for a batch grouped into tiles (:func:`tile_batch`): tile ``t`` is the beliefs
+    ``order[tiles[t, 0]:][:tiles[t, 1]]``, all of action and observation ``tiles[t, 2] = a * Z
+    + z``; each is copied into a state-major tile, takes the action's passes, is observed and
+    normalized, and goes back into ``out`` at its row; ``status[row]`` 0 done, 1 failed
+    (impossible or not finite: the caller explains). The tiles go to the threads in ``chunks``
+    chunks."""
+    Z, S = ints[_1], ints[_2]
+    size = S * _T
+    n_tiles = tiles.shape[0]
+    flat_in, flat_out = beliefs.ravel(), out.ravel()
+    for c in numba.prange(chunks):
+        work = np.empty(_2 * size + _T)
+        x, y, tot = work[:size], work[size:2 * size], work[2 * size:]
+        rows = np.empty(_T, dtype=np.uint64)
+        for t in range(c * n_tiles // chunks, (c + 1) * n_tiles // chunks):
+            start, count, key = np.uint64(tiles[t, 0]), np.uint64(tiles[t, 1]), np.uint64(
+                tiles[t, 2])
+            _tile_in(flat_in, order, start, count, S, x)
+            a = key // Z
+            src, dst = x, y
+            for p in range(ints[_H + a], ints[_H + a + _1]):
+                _tile_pass(src, dst, ints, floats, p)
+                src, dst = dst, src
+            _tile_out(src, floats, key * S, S, tot, rows, order, start, count, flat_out, status)
+
+
+#: The tile kernel compiled twice, as the group update: spread over the cores, and serial.
+update_tiles = numba.njit(cache=True, nogil=True, parallel=True, fastmath=CONTRACT)(_update_tiles)
+update_tiles_serial = numba.njit(cache=True, nogil=True, fastmath=CONTRACT)(_update_tiles)
+
+
+@numba.njit(cache=True, nogil=True)
+def tile_batch(actions, observations, A, Z):  # pragma: no cover (compiled)
+    """``(order, tiles)`` for :func:`update_tiles`: the rows sorted by ``a * Z + z`` (stable),
+    cut into tiles of at most ``TILE`` rows of one key; ``tiles`` empty with ``order[0] = -1``
+    where an action or an observation is out of range (then ``len(order) > 0``)."""
+    B = actions.shape[0]
+    order = np.empty(B, dtype=np.int64)
+    counts = np.zeros(A * Z + 1, dtype=np.int64)
+    for i in range(B):
+        if actions[i] < 0 or actions[i] >= A or observations[i] < 0 or observations[i] >= Z:
+            order[0] = -1
+            return order, np.empty((0, 3), dtype=np.int64)
+        counts[actions[i] * Z + observations[i] + 1] += 1
+    n_tiles = 0
+    for key in range(A * Z):
+        n_tiles += (counts[key + 1] + TILE - 1) // TILE
+        counts[key + 1] += counts[key]
+    at = counts[:-1].copy()
+    for i in range(B):
+        key = actions[i] * Z + observations[i]
+        order[at[key]] = i
+        at[key] += 1
+    tiles = np.empty((n_tiles, 3), dtype=np.int64)
+    t = 0
+    for key in range(A * Z):
+        for first in range(counts[key], counts[key + 1], TILE):
+            tiles[t, 0], tiles[t, 1], tiles[t, 2] = first, min(TILE, counts[key + 1] - first), key
+            t += 1
+    return order, tiles
