@@ -146,6 +146,10 @@ class BeliefUpdater:
         self._ints, self._floats = pack(self.plans, columns, self.num_observations)
         self._tiles = None if None in self.tile_plans else pack(
             self.tile_plans, columns, self.num_observations)
+        if not update_one.signatures:  # compiled (or read from the cache) with SLP on, once
+            with slp_vectorized():
+                S = self.num_states
+                update_one(np.full(S, 1.0 / S), 0, 0, self._ints, self._floats, np.empty(S))
         self._scratch = np.empty(0)
 
     # -- indices ---------------------------------------------------------------------------
@@ -290,9 +294,11 @@ class BeliefUpdater:
             else:
                 np.matmul(chosen, self._transition[a], out=source)
         parallel = n >= PARALLEL_GROUP
-        (update_group if parallel else update_group_serial)(
-            source, source_rows, a, observations, skip_last, observe, self._ints, self._floats,
-            out, out_rows, status, min(n, 8 * numba.get_num_threads()) if parallel else 1)
+        with slp_vectorized():
+            (update_group if parallel else update_group_serial)(
+                source, source_rows, a, observations, skip_last, observe, self._ints,
+                self._floats, out, out_rows, status,
+                min(n, 8 * numba.get_num_threads()) if parallel else 1)
         return status
 
     def update_batch(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray

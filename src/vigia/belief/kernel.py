@@ -225,9 +225,13 @@ def _passes(source, at, ints, floats, first, end, x, y, out, out_at):  # pragma:
             target, base = out, out_at
         else:
             target, base = (x, _0) if (end - _1 - p) % _2 == _1 else (y, _0)
-        for s in range(S):
-            target[base + s] = 0.0
-        if kind == _LAST:  # y[o, :] += x[o, l] * f[l, :]
+        if kind == _LAST and k % _T == _0:  # rows of TILE numbers: vectorized helpers
+            _last_rows(source, at, target, base, outer, k, e0, floats)
+        elif kind != _LAST and inner % _T == _0:
+            _tile_pass(source, at, target, base, ints, floats, p, _1)
+        elif kind == _LAST:  # y[o, :] += x[o, l] * f[l, :]
+            for s in range(S):
+                target[base + s] = 0.0
             for o in range(outer):
                 row_in, row_out = at + o * k, base + o * k
                 for l in range(k):
@@ -237,6 +241,8 @@ def _passes(source, at, ints, floats, first, end, x, y, out, out_at):  # pragma:
                         for j in range(k):
                             target[row_out + j] += c * floats[f + j]
         else:  # AXIS, or SPARSE with outer = inner = 1: y[o, j, :] += f[l, j] x[o, l, :]
+            for s in range(S):
+                target[base + s] = 0.0
             span = k * inner
             for o in range(outer):
                 block_in, block_out = at + o * span, base + o * span
@@ -371,14 +377,16 @@ def _zero_row(dst, d):  # pragma: no cover (compiled)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=CONTRACT, inline="always")
-def _tile_pass(src, dst, ints, floats, p):  # pragma: no cover (compiled)
-    """Pass ``p`` (entries sorted by output ``j``) from the tile ``src`` into ``dst``: each
-    output row computed once from its entries' input rows, up to four per helper."""
+def _tile_pass(src, at, dst, base, ints, floats, p, lanes):  # pragma: no cover (compiled)
+    """Pass ``p`` (entries sorted by output ``j``) from ``src[at:]`` into ``dst[base:]``, in
+    rows of ``TILE`` numbers: on a tile (``lanes`` = ``TILE``), or on one belief whose pass
+    has ``inner`` a multiple of ``TILE`` (``lanes`` 1). Each output row is computed once from
+    its entries' input rows, up to four per helper."""
     row = _H + ints[_0] + _1 + _F * p
     outer, k, inner = ints[row], ints[row + _1], ints[row + _2]
     e0, e1, lj = ints[row + _4], ints[row + np.uint64(5)], ints[row + _2 * _3]
     n_entries = e1 - e0
-    span = inner * _T
+    span = inner * lanes
     for o in range(outer):
         e = _0
         for j in range(k):
@@ -386,28 +394,28 @@ def _tile_pass(src, dst, ints, floats, p):  # pragma: no cover (compiled)
             while f < n_entries and ints[lj + _2 * f + _1] == j:
                 f += _1
             n = f - e
-            base = o * k * span
-            d = base + j * span
+            d = base + o * k * span + j * span
+            off = at + o * k * span
             if n == _0:  # an output no entry reaches
                 for i in range(span):
                     dst[d + i] = 0.0
                 continue
-            s0, v0 = base + ints[lj + _2 * e] * span, floats[e0 + e]
+            s0, v0 = off + ints[lj + _2 * e] * span, floats[e0 + e]
             if n == _1:
                 for i in range(_0, span, _T):
                     row1(dst, d + i, src, s0 + i, v0)
             elif n == _2:
-                s1, v1 = base + ints[lj + _2 * e + _2] * span, floats[e0 + e + _1]
+                s1, v1 = off + ints[lj + _2 * e + _2] * span, floats[e0 + e + _1]
                 for i in range(_0, span, _T):
                     row2(dst, d + i, src, s0 + i, s1 + i, v0, v1)
             elif n == _3:
-                s1, v1 = base + ints[lj + _2 * e + _2] * span, floats[e0 + e + _1]
-                s2, v2 = base + ints[lj + _2 * e + _4] * span, floats[e0 + e + _2]
+                s1, v1 = off + ints[lj + _2 * e + _2] * span, floats[e0 + e + _1]
+                s2, v2 = off + ints[lj + _2 * e + _4] * span, floats[e0 + e + _2]
                 for i in range(_0, span, _T):
                     row3(dst, d + i, src, s0 + i, s1 + i, s2 + i, v0, v1, v2)
             else:
                 for i in range(_0, span, _T):
-                    _many(dst, d + i, src, ints, floats, e0, lj, e, f, base + i, span)
+                    _many(dst, d + i, src, ints, floats, e0, lj, e, f, off + i, span)
             e = f
 
 
@@ -429,6 +437,23 @@ def _many(dst, d, src, ints, floats, e0, lj, e, f, off, span):  # pragma: no cov
     while g < f:
         row1_add(dst, d, src, off + ints[lj + _2 * g] * span, floats[e0 + g])
         g += _1
+
+
+@numba.njit(cache=True, nogil=True, fastmath=CONTRACT, inline="always")
+def _last_rows(src, at, dst, base, outer, k, e0, floats):  # pragma: no cover (compiled)
+    """A LAST pass whose ``k`` is a multiple of ``TILE``, ``y[o, :] = sum_l x[o, l] f[l, :]``
+    from ``src[at:]`` into ``dst[base:]``: each output row of ``TILE`` numbers from the
+    factor's rows (``floats[e0:]``, row by row), four at a time."""
+    for o in range(outer):
+        x, y = at + o * k, base + o * k
+        for c in range(_0, k, _T):
+            f = e0 + c
+            row4(dst, y + c, floats, f, f + k, f + _2 * k, f + _3 * k,
+                 src[x], src[x + _1], src[x + _2], src[x + _3])
+            for l in range(_4, k, _4):
+                g = f + l * k
+                row4_add(dst, y + c, floats, g, g + k, g + _2 * k, g + _3 * k,
+                         src[x + l], src[x + l + _1], src[x + l + _2], src[x + l + _3])
 
 
 @numba.njit(cache=True, nogil=True, fastmath=CONTRACT, inline="always")
@@ -499,7 +524,7 @@ def _update_tiles(beliefs, order, tiles, ints, floats, out, status, chunks
             a = key // Z
             src, dst = x, y
             for p in range(ints[_H + a], ints[_H + a + _1]):
-                _tile_pass(src, dst, ints, floats, p)
+                _tile_pass(src, _0, dst, _0, ints, floats, p, _T)
                 src, dst = dst, src
             _tile_out(src, floats, key * S, S, tot, rows, order, start, count, flat_out, status)
 
