@@ -227,3 +227,46 @@ def test_the_robot_models_kernel_equals_plain_numpy_eq6():
     for a in range(model.num_actions):
         np.testing.assert_allclose(updater.predict_batch(beliefs[:50], a),
                                    beliefs[:50] @ model.dense_T(a), rtol=1e-12, atol=1e-300)
+
+
+def test_the_lane_helpers_are_the_generators_output():
+    from pathlib import Path
+
+    from vigia.belief import _lanes
+
+    text = Path(_lanes.__file__).read_text(encoding="utf-8")
+    assert text.split(_lanes.BEGIN, 1)[1].split(_lanes.END, 1)[0] == _lanes.lanes_source(
+        _lanes.TILE)
+
+
+def test_the_tile_kernel_keeps_partial_tiles_and_impossible_rows_apart():
+    """A small batch (the serial kernel) whose (action, observation) groups fill partial
+    tiles, with one impossible observation: every other row equals plain numpy eq. 6, the
+    impossible one raises naming its row, or keeps its prediction."""
+    from vigia.formats import load_model
+
+    model = load_model("robot")
+    updater = BeliefUpdater(model)
+    assert updater._tiles is not None  # every action factors or is sparse: the tile kernel
+    rng = np.random.default_rng(12)
+    B = 37
+    beliefs = rng.dirichlet(np.full(model.num_states, 0.5), size=B)
+    actions = rng.integers(model.num_actions, size=B)
+    observations = np.empty(B, dtype=np.int64)
+    for i, (b, a) in enumerate(zip(beliefs, actions, strict=True)):
+        p = (b @ model.dense_T(a)) @ model.dense_O(a)
+        observations[i] = rng.choice(model.num_observations, p=p / p.sum())
+    # Row 5: an observation of probability 0 after its action, from a point belief.
+    a5 = 1
+    predicted = np.eye(model.num_states)[0] @ model.dense_T(a5)
+    z5 = int(np.flatnonzero(predicted @ model.dense_O(a5) == 0)[0])
+    beliefs[5], actions[5], observations[5] = np.eye(model.num_states)[0], a5, z5
+    with pytest.raises(ImpossibleObservationError, match="from belief 5 of the batch"):
+        updater.update_batch(beliefs, actions, observations)
+    keeping = BeliefUpdater(model, on_impossible="predict")
+    with pytest.warns(ImpossibleObservationWarning):
+        out = keeping.update_batch(beliefs, actions, observations)
+    np.testing.assert_allclose(out[5], predicted, rtol=1e-12, atol=1e-300)
+    for i in (i for i in range(B) if i != 5):
+        x = beliefs[i] @ model.dense_T(actions[i]) * model.dense_O(actions[i])[:, observations[i]]
+        np.testing.assert_allclose(out[i], x / x.sum(), rtol=1e-12, atol=1e-300)
