@@ -270,3 +270,21 @@ def test_the_tile_kernel_keeps_partial_tiles_and_impossible_rows_apart():
     for i in (i for i in range(B) if i != 5):
         x = beliefs[i] @ model.dense_T(actions[i]) * model.dense_O(actions[i])[:, observations[i]]
         np.testing.assert_allclose(out[i], x / x.sum(), rtol=1e-12, atol=1e-300)
+
+
+def test_the_tile_kernel_refuses_what_is_no_distribution_naming_the_row():
+    from vigia.formats import load_model
+
+    model = load_model("robot")
+    updater = BeliefUpdater(model)
+    beliefs = np.tile(model.start, (40, 1))
+    actions, observations = np.zeros(40, dtype=np.int64), np.zeros(40, dtype=np.int64)
+    for row, value, message in ((3, 0.5, "belief 3 of the batch sums to 1.5"),
+                                (21, np.nan, "belief 21 of the batch has non-finite entries"),
+                                (39, -0.25, "belief 39 of the batch has a negative entry")):
+        bad = beliefs.copy()
+        bad[row, -1] += value
+        if value < 0:
+            bad[row, 0] -= value  # still sums to 1
+        with pytest.raises(VigiaError, match=message):
+            updater.update_batch(bad, actions, observations)

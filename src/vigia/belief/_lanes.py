@@ -8,7 +8,7 @@ LLVM's SLP vectorizer (numba leaves it off; :func:`vigia.belief.kernel.slp_vecto
 on while the tile kernel compiles) packs the lanes into machine vectors. The helpers are
 written out, since numba unrolls a constant loop before that pass could see it: the part
 between the markers is :func:`lanes_source` ``(TILE)`` (``python -m vigia.belief._lanes``
-prints it; tests/belief check that it is up to date).
+prints it; tests/belief check that it is up to date). ``least`` keeps each lane's minimum.
 """
 
 from __future__ import annotations
@@ -47,6 +47,12 @@ def lanes_source(tile: int) -> str:
                       else [f"    a{w} = {terms}"])
         lines += [f"    dst[d + _L{w}] = a{w}" for w in range(tile)]
         parts.append("\n".join(lines))
+    parts.append("\n".join(
+        ['@numba.njit(cache=True, nogil=True, inline="always")',
+         "def least(dst, d, src, s0):  # pragma: no cover",
+         '    """``dst[d:d + TILE] = min(dst[d:d + TILE], src[s0:])``."""']
+        + [f"    a{w} = min(dst[d + _L{w}], src[s0 + _L{w}])" for w in range(tile)]
+        + [f"    dst[d + _L{w}] = a{w}" for w in range(tile)]))
     return "\n\n\n".join(parts) + "\n"
 
 
@@ -309,6 +315,43 @@ def row4_add(dst, d, src, s0, s1, s2, s3, v0, v1, v2, v3):  # pragma: no cover
           + v0 * src[s0 + _L14] + v1 * src[s1 + _L14] + v2 * src[s2 + _L14] + v3 * src[s3 + _L14])
     a15 = (dst[d + _L15]
           + v0 * src[s0 + _L15] + v1 * src[s1 + _L15] + v2 * src[s2 + _L15] + v3 * src[s3 + _L15])
+    dst[d + _L0] = a0
+    dst[d + _L1] = a1
+    dst[d + _L2] = a2
+    dst[d + _L3] = a3
+    dst[d + _L4] = a4
+    dst[d + _L5] = a5
+    dst[d + _L6] = a6
+    dst[d + _L7] = a7
+    dst[d + _L8] = a8
+    dst[d + _L9] = a9
+    dst[d + _L10] = a10
+    dst[d + _L11] = a11
+    dst[d + _L12] = a12
+    dst[d + _L13] = a13
+    dst[d + _L14] = a14
+    dst[d + _L15] = a15
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def least(dst, d, src, s0):  # pragma: no cover
+    """``dst[d:d + TILE] = min(dst[d:d + TILE], src[s0:])``."""
+    a0 = min(dst[d + _L0], src[s0 + _L0])
+    a1 = min(dst[d + _L1], src[s0 + _L1])
+    a2 = min(dst[d + _L2], src[s0 + _L2])
+    a3 = min(dst[d + _L3], src[s0 + _L3])
+    a4 = min(dst[d + _L4], src[s0 + _L4])
+    a5 = min(dst[d + _L5], src[s0 + _L5])
+    a6 = min(dst[d + _L6], src[s0 + _L6])
+    a7 = min(dst[d + _L7], src[s0 + _L7])
+    a8 = min(dst[d + _L8], src[s0 + _L8])
+    a9 = min(dst[d + _L9], src[s0 + _L9])
+    a10 = min(dst[d + _L10], src[s0 + _L10])
+    a11 = min(dst[d + _L11], src[s0 + _L11])
+    a12 = min(dst[d + _L12], src[s0 + _L12])
+    a13 = min(dst[d + _L13], src[s0 + _L13])
+    a14 = min(dst[d + _L14], src[s0 + _L14])
+    a15 = min(dst[d + _L15], src[s0 + _L15])
     dst[d + _L0] = a0
     dst[d + _L1] = a1
     dst[d + _L2] = a2

@@ -61,10 +61,9 @@ def describe_belief(model: POMDP, belief: np.ndarray, top: int = 3) -> str:
     return ", ".join(f"{model.states[s]} {belief[s]:.3g}" for s in order if belief[s] > 0)
 
 
-def as_beliefs(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
-    """``beliefs`` as a float64 array of shape ``(S,)`` (``ndim`` 1) or ``(B, S)`` (2), each a
-    distribution (entries finite and non-negative, summing to 1 within
-    :data:`BELIEF_TOLERANCE`), or a :class:`~vigia.errors.VigiaError` saying what came instead."""
+def _as_array(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
+    """``beliefs`` as a float64 array of shape ``(S,)`` or ``(B, S)``, not yet checked to be
+    distributions (the tile kernel checks those itself)."""
     try:
         beliefs = np.asarray(beliefs, dtype=np.float64)
     except (TypeError, ValueError) as error:
@@ -72,6 +71,14 @@ def as_beliefs(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
     if beliefs.ndim != ndim or beliefs.shape[-1] != num_states:
         want = "(S,)" if ndim == 1 else "(B, S)"
         raise VigiaError(f"belief has shape {beliefs.shape}, expected {want} with S={num_states}")
+    return beliefs
+
+
+def as_beliefs(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
+    """``beliefs`` as a float64 array of shape ``(S,)`` (``ndim`` 1) or ``(B, S)`` (2), each a
+    distribution (entries finite and non-negative, summing to 1 within
+    :data:`BELIEF_TOLERANCE`), or a :class:`~vigia.errors.VigiaError` saying what came instead."""
+    beliefs = _as_array(beliefs, num_states, ndim)
     sums = beliefs.sum(axis=-1)
     bad = ~(np.abs(sums - 1.0) <= BELIEF_TOLERANCE)  # nan and inf too
     negative = beliefs.min(axis=-1) < 0 if beliefs.size else np.zeros(sums.shape, bool)
@@ -305,7 +312,8 @@ class BeliefUpdater:
                      ) -> np.ndarray:
         """Posterior beliefs ``(B, S)`` for beliefs ``(B, S)``, actions ``(B,)`` and
         observations ``(B,)`` (indices); row ``i`` equals ``update(beliefs[i], ...)``."""
-        beliefs = self._beliefs(beliefs, 2)
+        beliefs = (self._beliefs(beliefs, 2) if self._tiles is None else  # checked in the kernel
+                   np.ascontiguousarray(_as_array(beliefs, self.num_states, 2)))
         actions = np.ascontiguousarray(_indices(actions, "actions"))
         observations = np.ascontiguousarray(_indices(observations, "observations"))
         B = beliefs.shape[0]
@@ -337,7 +345,8 @@ class BeliefUpdater:
     def _update_tiles(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray,
                       out: np.ndarray) -> np.ndarray:
         """The batch through the tile kernel into ``out``; the rows that failed (impossible
-        or not finite), for the caller to explain."""
+        or not finite), for the caller to explain. The kernel checks that the beliefs are
+        distributions as :func:`as_beliefs` does, which then words the error."""
         A, Z = self.model.num_actions, self.num_observations
         ints, floats = self._tiles
         with slp_vectorized():
@@ -351,4 +360,6 @@ class BeliefUpdater:
                              min(len(tiles), 8 * numba.get_num_threads()))
             else:
                 update_tiles_serial(beliefs, order, tiles, ints, floats, out, status, 1)
-        return np.flatnonzero(status)
+        if np.any(status >= 2):  # a belief that is no distribution: the typed error names it
+            self._beliefs(beliefs, 2)
+        return np.flatnonzero(status & 1)

@@ -25,7 +25,17 @@ import numba
 import numba.core.config
 import numpy as np
 
-from vigia.belief._lanes import CONTRACT, TILE, row1, row1_add, row2, row3, row4, row4_add
+from vigia.belief._lanes import (
+    CONTRACT,
+    TILE,
+    least,
+    row1,
+    row1_add,
+    row2,
+    row3,
+    row4,
+    row4_add,
+)
 
 #: Pass kinds: along an axis with ``inner`` > 1 (vectorized over inner), along the last axis
 #: (rows of ``k``, vectorized over the factor's row), or one sparse product (no factors).
@@ -467,26 +477,38 @@ def _observe_tile(x, floats, column, S, tot):  # pragma: no cover (compiled)
         row1_add(tot, _0, x, q, 1.0)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _tile_in(flat_in, order, start, count, S, x):  # pragma: no cover (compiled)
+@numba.njit(cache=True, nogil=True, fastmath=CONTRACT, inline="always")
+def _tile_in(flat_in, order, start, count, S, x, checks):  # pragma: no cover (compiled)
     """Beliefs ``order[start:start + count]`` of ``flat_in`` (rows of ``S``) into the tile
-    ``x``, state-major; the lanes past ``count`` zero."""
+    ``x``, state-major, the lanes past ``count`` a point mass; ``checks[w]`` 1.0 where lane
+    ``w`` is no distribution (see :data:`BELIEF_TOLERANCE`), else 0.0. ``checks`` holds three
+    rows of ``TILE``."""
     for w in range(count):
         at = np.uint64(order[start + w]) * S
         for s in range(S):
             x[s * _T + w] = flat_in[at + s]
     for w in range(count, _T):
-        for s in range(S):
+        x[w] = 1.0
+        for s in range(_1, S):
             x[s * _T + w] = 0.0
+    total, low = checks[_T:], checks[_2 * _T:]
+    _zero_row(total, _0)
+    _zero_row(low, _0)
+    for s in range(S):
+        row1_add(total, _0, x, s * _T, 1.0)
+        least(low, _0, x, s * _T)
+    for w in range(_T):
+        checks[w] = 0.0 if abs(total[w] - 1.0) <= BELIEF_TOLERANCE and low[w] >= 0.0 else 1.0
 
 
 @numba.njit(cache=True, nogil=True, fastmath=CONTRACT, inline="always")
-def _tile_out(x, floats, column, S, scale, rows, order, start, count, flat_out, status
+def _tile_out(x, floats, column, S, scale, checks, rows, order, start, count, flat_out, status
               ):  # pragma: no cover (compiled)
     """The tile ``x`` observed (column ``floats[column:]``) and normalized, lane ``w`` into
     row ``order[start + w]`` of ``flat_out`` (rows of ``S``; ``rows`` gets their offsets), with
-    its status (0 done, 1 failed). State by state, so that the reads are contiguous: a gather
-    of strided reads (lane by lane) ran 2 to 3 times slower on this machine."""
+    its status: 1 where the observation failed (impossible or not finite), plus 2 where
+    ``checks[w]`` says the belief was no distribution. State by state, so that the reads are
+    contiguous: a gather of strided reads (lane by lane) ran 2 to 3 times slower here."""
     _observe_tile(x, floats, column, S, scale)
     for w in range(_T):
         total = scale[w]
@@ -494,7 +516,7 @@ def _tile_out(x, floats, column, S, scale, rows, order, start, count, flat_out, 
         scale[w] = 1.0 / total if done else 1.0
         if w < count:
             rows[w] = np.uint64(order[start + w]) * S
-            status[order[start + w]] = 0 if done else 1
+            status[order[start + w]] = (0 if done else 1) + (2 if checks[w] != 0.0 else 0)
     for s in range(S):
         q = s * _T
         for w in range(count):
@@ -506,27 +528,30 @@ def _update_tiles(beliefs, order, tiles, ints, floats, out, status, chunks
     """Eq. 6 for a batch grouped into tiles (:func:`tile_batch`): tile ``t`` is the beliefs
     ``order[tiles[t, 0]:][:tiles[t, 1]]``, all of action and observation ``tiles[t, 2] = a * Z
     + z``; each is copied into a state-major tile, takes the action's passes, is observed and
-    normalized, and goes back into ``out`` at its row; ``status[row]`` 0 done, 1 failed
-    (impossible or not finite: the caller explains). The tiles go to the threads in ``chunks``
+    normalized, and goes back into ``out`` at its row; ``status[row]`` 0 done, else 1 where
+    the observation failed (impossible or not finite), plus 2 where the belief is no
+    distribution (the caller explains). The tiles go to the threads in ``chunks``
     chunks."""
     Z, S = ints[_1], ints[_2]
     size = S * _T
     n_tiles = tiles.shape[0]
     flat_in, flat_out = beliefs.ravel(), out.ravel()
     for c in numba.prange(chunks):
-        work = np.empty(_2 * size + _T)
-        x, y, tot = work[:size], work[size:2 * size], work[2 * size:]
+        work = np.empty(_2 * size + _4 * _T)
+        x, y = work[:size], work[size:2 * size]
+        tot, checks = work[2 * size:2 * size + _T], work[2 * size + _T:]
         rows = np.empty(_T, dtype=np.uint64)
         for t in range(c * n_tiles // chunks, (c + 1) * n_tiles // chunks):
             start, count, key = np.uint64(tiles[t, 0]), np.uint64(tiles[t, 1]), np.uint64(
                 tiles[t, 2])
-            _tile_in(flat_in, order, start, count, S, x)
+            _tile_in(flat_in, order, start, count, S, x, checks)
             a = key // Z
             src, dst = x, y
             for p in range(ints[_H + a], ints[_H + a + _1]):
                 _tile_pass(src, _0, dst, _0, ints, floats, p, _T)
                 src, dst = dst, src
-            _tile_out(src, floats, key * S, S, tot, rows, order, start, count, flat_out, status)
+            _tile_out(src, floats, key * S, S, tot, checks, rows, order, start, count, flat_out,
+                      status)
 
 
 #: The tile kernel compiled twice, as the group update: spread over the cores, and serial.
