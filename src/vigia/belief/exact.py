@@ -26,12 +26,18 @@ from vigia.belief.kernel import (
     LAST,
     PARALLEL_GROUP,
     group_by_action,
+    kronecker_chain,
     kronecker_factors,
     pack,
     plan,
+    slp_vectorized,
+    tile_batch,
+    tile_plan,
     update_group,
     update_group_serial,
     update_one,
+    update_tiles,
+    update_tiles_serial,
 )
 from vigia.errors import ImpossibleObservationError, VigiaError
 from vigia.model import POMDP
@@ -55,10 +61,9 @@ def describe_belief(model: POMDP, belief: np.ndarray, top: int = 3) -> str:
     return ", ".join(f"{model.states[s]} {belief[s]:.3g}" for s in order if belief[s] > 0)
 
 
-def as_beliefs(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
-    """``beliefs`` as a float64 array of shape ``(S,)`` (``ndim`` 1) or ``(B, S)`` (2), each a
-    distribution (entries finite and non-negative, summing to 1 within
-    :data:`BELIEF_TOLERANCE`), or a :class:`~vigia.errors.VigiaError` saying what came instead."""
+def _as_array(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
+    """``beliefs`` as a float64 array of shape ``(S,)`` or ``(B, S)``, not yet checked to be
+    distributions (the tile kernel checks those itself)."""
     try:
         beliefs = np.asarray(beliefs, dtype=np.float64)
     except (TypeError, ValueError) as error:
@@ -66,6 +71,14 @@ def as_beliefs(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
     if beliefs.ndim != ndim or beliefs.shape[-1] != num_states:
         want = "(S,)" if ndim == 1 else "(B, S)"
         raise VigiaError(f"belief has shape {beliefs.shape}, expected {want} with S={num_states}")
+    return beliefs
+
+
+def as_beliefs(beliefs: np.ndarray, num_states: int, ndim: int) -> np.ndarray:
+    """``beliefs`` as a float64 array of shape ``(S,)`` (``ndim`` 1) or ``(B, S)`` (2), each a
+    distribution (entries finite and non-negative, summing to 1 within
+    :data:`BELIEF_TOLERANCE`), or a :class:`~vigia.errors.VigiaError` saying what came instead."""
+    beliefs = _as_array(beliefs, num_states, ndim)
     sums = beliefs.sum(axis=-1)
     bad = ~(np.abs(sums - 1.0) <= BELIEF_TOLERANCE)  # nan and inf too
     negative = beliefs.min(axis=-1) < 0 if beliefs.size else np.zeros(sums.shape, bool)
@@ -126,13 +139,24 @@ class BeliefUpdater:
             sp.csr_array(sp.csr_array(t).T) if self._sparse else model.dense_T(a)
             for a, t in enumerate(model.T)
         ]
+        chains = [None if self._sparse else kronecker_chain(model.dense_T(a))
+                  for a in range(model.num_actions)]
         #: Per action, the kernel's passes (None: a BLAS or sparse product instead).
-        self.plans = [None if self._sparse else plan(model.dense_T(a))
-                      for a in range(model.num_actions)]
+        self.plans = [None if chain is None else plan(model.dense_T(a), chain)
+                      for a, chain in enumerate(chains)]
+        #: Per action, the tile kernel's passes (batches use it where no action has None).
+        self.tile_plans = [None if chain is None else tile_plan(model.dense_T(a), chain)
+                           for a, chain in enumerate(chains)]
         #: Row ``a * Z + z`` is the column ``O[a][:, z]``.
         columns = np.ascontiguousarray(
             np.concatenate([model.dense_O(a).T for a in range(model.num_actions)]))
         self._ints, self._floats = pack(self.plans, columns, self.num_observations)
+        self._tiles = None if None in self.tile_plans else pack(
+            self.tile_plans, columns, self.num_observations)
+        if not update_one.signatures:  # compiled (or read from the cache) with SLP on, once
+            with slp_vectorized():
+                S = self.num_states
+                update_one(np.full(S, 1.0 / S), 0, 0, self._ints, self._floats, np.empty(S))
         self._scratch = np.empty(0)
 
     # -- indices ---------------------------------------------------------------------------
@@ -277,16 +301,19 @@ class BeliefUpdater:
             else:
                 np.matmul(chosen, self._transition[a], out=source)
         parallel = n >= PARALLEL_GROUP
-        (update_group if parallel else update_group_serial)(
-            source, source_rows, a, observations, skip_last, observe, self._ints, self._floats,
-            out, out_rows, status, min(n, 8 * numba.get_num_threads()) if parallel else 1)
+        with slp_vectorized():
+            (update_group if parallel else update_group_serial)(
+                source, source_rows, a, observations, skip_last, observe, self._ints,
+                self._floats, out, out_rows, status,
+                min(n, 8 * numba.get_num_threads()) if parallel else 1)
         return status
 
     def update_batch(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray
                      ) -> np.ndarray:
         """Posterior beliefs ``(B, S)`` for beliefs ``(B, S)``, actions ``(B,)`` and
         observations ``(B,)`` (indices); row ``i`` equals ``update(beliefs[i], ...)``."""
-        beliefs = self._beliefs(beliefs, 2)
+        beliefs = (self._beliefs(beliefs, 2) if self._tiles is None else  # checked in the kernel
+                   np.ascontiguousarray(_as_array(beliefs, self.num_states, 2)))
         actions = np.ascontiguousarray(_indices(actions, "actions"))
         observations = np.ascontiguousarray(_indices(observations, "observations"))
         B = beliefs.shape[0]
@@ -294,15 +321,19 @@ class BeliefUpdater:
             raise VigiaError(f"{B} beliefs need {B} actions and {B} observations, got "
                              f"shapes {actions.shape} and {observations.shape}")
         A, Z = self.model.num_actions, self.num_observations
-        order, bounds = group_by_action(actions, observations, A, Z)
-        if bounds[0] < 0:
-            raise VigiaError(f"actions must lie in 0..{A - 1} and observations in 0..{Z - 1}")
         out = np.empty((B, self.num_states))
-        failed = []
-        for a in np.flatnonzero(np.diff(bounds)):
-            rows = order[bounds[a]:bounds[a + 1]]
-            status = self._group(beliefs, rows, int(a), observations[rows], out, rows)
-            failed.extend(rows[status != 0])
+        if self._tiles is not None:
+            failed = self._update_tiles(beliefs, actions, observations, out)
+        else:
+            order, bounds = group_by_action(actions, observations, A, Z)
+            if bounds[0] < 0:
+                raise VigiaError(f"actions must lie in 0..{A - 1} and observations in "
+                                 f"0..{Z - 1}")
+            failed = []
+            for a in np.flatnonzero(np.diff(bounds)):
+                rows = order[bounds[a]:bounds[a + 1]]
+                status = self._group(beliefs, rows, int(a), observations[rows], out, rows)
+                failed.extend(rows[status != 0])
         for i in sorted(failed):
             if not np.all(np.isfinite(beliefs[i])):
                 raise VigiaError(f"belief {i} of the batch has non-finite entries")
@@ -310,3 +341,25 @@ class BeliefUpdater:
             self._impossible(self._why_impossible(beliefs[i], a, z, i))
             out[i] = self.predict(beliefs[i], a)
         return out
+
+    def _update_tiles(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray,
+                      out: np.ndarray) -> np.ndarray:
+        """The batch through the tile kernel into ``out``; the rows that failed (impossible
+        or not finite), for the caller to explain. The kernel checks that the beliefs are
+        distributions as :func:`as_beliefs` does, which then words the error."""
+        A, Z = self.model.num_actions, self.num_observations
+        ints, floats = self._tiles
+        with slp_vectorized():
+            order, tiles = tile_batch(actions, observations, A, Z)
+            if len(order) and order[0] < 0:
+                raise VigiaError(f"actions must lie in 0..{A - 1} and observations in "
+                                 f"0..{Z - 1}")
+            status = np.empty(len(beliefs), dtype=np.int64)
+            if len(beliefs) >= PARALLEL_GROUP:
+                update_tiles(beliefs, order, tiles, ints, floats, out, status,
+                             min(len(tiles), 8 * numba.get_num_threads()))
+            else:
+                update_tiles_serial(beliefs, order, tiles, ints, floats, out, status, 1)
+        if np.any(status >= 2):  # a belief that is no distribution: the typed error names it
+            self._beliefs(beliefs, 2)
+        return np.flatnonzero(status & 1)
