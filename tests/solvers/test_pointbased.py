@@ -108,7 +108,8 @@ def test_perseus_samples_its_beliefs_reproducibly_from_the_seed(corpus_dir) -> N
     assert sets[0].shape == (300, model.num_states)
     assert np.array_equal(sets[0], sets[1])
     assert np.allclose(sets[0].sum(axis=1), 1.0)
-    found = solve(read_pomdp(corpus_dir / "tiger.95.pomdp"), solver="perseus", time_limit=1,
+    # 3 CPU s: in a fresh process loading the compiled kernels counts too (1 s was flaky)
+    found = solve(read_pomdp(corpus_dir / "tiger.95.pomdp"), solver="perseus", time_limit=3,
                   rng=np.random.default_rng(5))
     assert 19.3 < found.lower <= 19.3721 <= found.upper
 
