@@ -64,17 +64,19 @@ def _fma_chains_parallel(rounds, seed, threads):  # pragma: no cover (compiled)
     return total
 
 
-def fma_ceiling(threads: int, rounds: int = 2_000_000) -> float:
-    """Multiply-adds per wall second of :func:`_fma_chains` on ``threads`` threads: the best
-    of three runs."""
+def fma_ceiling(threads: int, rounds: int = 2_000_000) -> tuple[float, float]:
+    """Multiply-adds of :func:`_fma_chains` on ``threads`` threads per wall second and per
+    CPU second of the process: the best of three runs each."""
     seed = np.ones(CEILING_WIDTH)
     _fma_chains_parallel(10, seed, threads)
-    best = 0.0
+    wall = cpu = 0.0
     for _ in range(3):
-        began = time.perf_counter()
+        began, began_cpu = time.perf_counter(), time.process_time()
         _fma_chains_parallel(rounds, seed, threads)
-        best = max(best, threads * rounds * CEILING_WIDTH / (time.perf_counter() - began))
-    return best
+        work = threads * rounds * CEILING_WIDTH
+        wall = max(wall, work / (time.perf_counter() - began))
+        cpu = max(cpu, work / (time.process_time() - began_cpu))
+    return wall, cpu
 
 
 def multiply_adds(updater: BeliefUpdater, a: int) -> int:
@@ -280,10 +282,11 @@ def main() -> None:
                      f"{median_cpu[key] * 1e6:.3f} us | {1 / median[key]:,.0f}/s | "
                      f"{median[base] / median[key]:.2f}x | {vs_before} | {vs_old} | {goal} |")
     fma = multiply_adds(updater, 0)
-    for n, rate in ceiling.items():
+    for n, (wall, per_cpu) in ceiling.items():
         lines.append(f"| ceiling: bare multiply-add loop, {n} thread{'s' * (n > 1)} | "
-                     f"{rate / 1e9:.1f} G/s | | | FP at that rate: {rate / fma:,.0f}/s | | | | "
-                     f"FP batch reaches {1 / median['FP'] * fma / rate:.0%} |")
+                     f"{wall / 1e9:.1f} G/s | | {per_cpu / 1e9:.1f} G per CPU s | FP at that "
+                     f"rate: {wall / fma:,.0f}/s | | | | FP batch: "
+                     f"{fma / median_cpu['FP'] / per_cpu:.0%} of it per CPU s |")
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     footer = (f"\n\n`benchmarks/bench_belief.py`, {when}, {args.repeat} interleaved "
               f"repetitions; load average {load_before:.1f} before "
