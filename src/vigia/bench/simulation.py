@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vigia.bench import raycast
+import vigia.bench.raycast as raycast
 from vigia.bench.floor import Floor
 from vigia.extras import require
 
