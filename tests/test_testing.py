@@ -59,10 +59,14 @@ def test_check_model_catches_a_deaf_action_and_repeated_names(robot):
 #: from the robot's own pose at every sample (the checker's nominal telemetry) starts ahead of
 #: that position, so each step projects onto the plan's start and counts no progress. The bench
 #: replans at 1 Hz, where it loses one step a second. Extending the plan back past the earlier
-#: position fixes the check but changes the tuned invisible-obstacle run (it then misses its
-#: New Path): the fix needs retuning on the tuning split (issue 10).
+#: position fixes the check, but then (tuning split, seed 0) invisible-obstacle sends for help
+#: until the time limit and wrong-direction sends for help: a robot pressed against an obstacle
+#: shows EPS without EPM, which the model reads as a motor fault (its NNP predicts the EPM of a
+#: robot wandering before a blockage, which a Nav2 controller does not do). The fix waits for
+#: that revision of the model (issue 10 item 6).
 KNOWN_DEFECTS = {"EPM": "EPM counts no progress when the plan starts at the robot's pose "
-                        "at every sample (issue 10: retune after the fix)"}
+                        "at every sample (issue 10: the fix needs the model to stop reading a "
+                        "robot stalled at an obstacle as a motor fault)"}
 
 
 @pytest.mark.parametrize("kind", [
