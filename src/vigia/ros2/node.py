@@ -61,6 +61,10 @@ _EPSILON = 1e-6
 _FLOWING = 0.5
 #: At most this many callbacks run after the clock reaches a tick (the messages of that instant).
 _DRAIN = 50
+#: Wall seconds of one wait for callbacks on a simulated clock. Always the same: rclpy's executor
+#: reuses its wait set (every entity of the node) while the arguments stay the same, and runs
+#: every callback ready in one wait; a new timeout each call would build it anew per message.
+_POLL = 0.05
 
 
 class RobotGoneError(AdapterError):
@@ -160,7 +164,7 @@ class RosClock:
         simulation published for time ``t`` (its odometry stamped ``t``) before the tick runs."""
         deadline = time.monotonic() + self.config.timeouts.settle
         while self.sim and not self.settled(t) and time.monotonic() < deadline:
-            self.spin(0.01)
+            self.spin(_POLL)
         self.drain()
 
     def sleep_until(self, t: float) -> None:
@@ -176,7 +180,7 @@ class RosClock:
             left = deadline - time.monotonic()
             if left <= 0:
                 return  # bounded: the adapter's next hook tells why
-            self.spin(min(left, 0.05 if self.sim else t - now))
+            self.spin(_POLL if self.sim else min(left, t - now))
 
 
 @dataclass
@@ -213,7 +217,10 @@ class RosAdapter:
         self._pending: list[Telemetry] = []
         self._frame = m.OdomToMap()
         self._cmd = (NAN, NAN)
-        self._plan: np.ndarray | None = None
+        self._plan: np.ndarray | None = None  # the last plan with points (the actions')
+        #: The last plan as it came, for the samples: empty (no points) says the planner found
+        #: no path (the NVP monitor's symptom), ``None`` before any plan.
+        self._published_plan: np.ndarray | None = None
         self._plan_count = 0
         self._goal_msg: Any = None
         self._goal_at = -math.inf  # when a new goal last came
@@ -279,7 +286,8 @@ class RosAdapter:
         self._pose = x, y, theta = self._frame.to_map(self._odom)
         twist = msg.twist.twist
         self._pending.append(Telemetry(self._odom_t, x, y, theta, twist.linear.x,
-                                       twist.angular.z, self._cmd[0], self._cmd[1], self._plan,
+                                       twist.angular.z, self._cmd[0], self._cmd[1],
+                                       self._published_plan,
                                        self._goal_xy()))
 
     def _on_pose(self, msg: Any) -> None:
@@ -294,6 +302,7 @@ class RosAdapter:
     def _on_plan(self, msg: Any) -> None:
         self._heard()
         points = m.path_points(msg)
+        self._published_plan = points
         self._plan = points if len(points) else None
         self._plan_count += 1
 
