@@ -115,11 +115,12 @@ def main() -> int:
     mcnemar = stats.binomtest(b, b + c).pvalue if b + c else 1.0
     nonzero = [d for d in differences if abs(d) > 1e-9]
     wilcoxon = stats.wilcoxon(nonzero).pvalue if len(nonzero) >= 6 else float("nan")
+    few = "" if wilcoxon == wilcoxon else ": fewer than 6 pairs differ"
     lines += ["", f"Paired over {len(evaluation) * args.seeds} runs: {b} succeeded only with the "
               f"hand model, {c} only with the fitted one (McNemar exact p = {mcnemar:.3g}); where "
               f"both succeeded ({len(differences)} pairs) the fitted model took "
               f"{np.mean(differences) if differences else float('nan'):+.1f} s on average "
-              f"(Wilcoxon p = {wilcoxon:.3g}; nan: fewer than 6 pairs that differ). "
+              f"(Wilcoxon p = {wilcoxon:.3g}{few}). "
               f"{wall:.0f} s wall on a shared machine."]
     table = "\n".join(lines)
     print(table)
