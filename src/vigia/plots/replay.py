@@ -23,7 +23,8 @@ if TYPE_CHECKING:
 
 RECOVERY_COLORS = {"NP": PALETTE[2], "RL": PALETTE[3], "GO": PALETTE[1], "MA": PALETTE[5],
                    "SH": "crimson", "GU": "black"}
-OBSERVATIONS = ("EPS", "EPM", "LD", "SD", "BO", "ALT")
+#: The symptoms' rows, bottom up; a symptom of another model gets a row above them.
+OBSERVATIONS = ("EPS", "EPM", "LD", "SD", "NVP", "BO", "ALT")
 
 
 def plot_replay(result: RunResult, path: str | Path, title: str) -> Path:
@@ -71,6 +72,8 @@ def belief_panels(belief: Axes, observed: Axes, steps: Sequence[StepRecord]) -> 
     """Each component's probability after every step, recoveries shaded, on ``belief``; the
     observation components of each step on ``observed`` (which shares the time axis)."""
     observed.sharex(belief)
+    seen = {name for s in steps for name in s.observation.split("_")} - {"none"}
+    rows = (*OBSERVATIONS, *sorted(seen - set(OBSERVATIONS)))
     if steps:
         ends = np.array([s.t_end for s in steps])
         for k, component in enumerate(steps[0].marginals):
@@ -79,13 +82,13 @@ def belief_panels(belief: Axes, observed: Axes, steps: Sequence[StepRecord]) -> 
         for s in steps:
             if s.action in RECOVERY_COLORS:
                 belief.axvspan(s.t_start, s.t_end, color=RECOVERY_COLORS[s.action], alpha=0.18)
-        for row, name in enumerate(OBSERVATIONS):
+        for row, name in enumerate(rows):
             when = [s.t_end for s in steps if name in s.observation.split("_")]
             observed.plot(when, [row] * len(when), "|", ms=10, mew=2, color="crimson")
     belief.set_ylim(-0.02, 1.02)
     belief.set_ylabel("P(component)")
     belief.legend(loc="upper left", ncol=4, fontsize=8)
     belief.set_title("belief over the exception components (recoveries shaded)")
-    observed.set_yticks(range(len(OBSERVATIONS)), OBSERVATIONS)
-    observed.set_ylim(-0.5, len(OBSERVATIONS) - 0.5)
+    observed.set_yticks(range(len(rows)), rows)
+    observed.set_ylim(-0.5, len(rows) - 0.5)
     observed.set_xlabel("time (s)")
