@@ -27,7 +27,9 @@ from vigia.supervisor import JsonlTrace, StopReason, Supervisor, Telemetry, read
 
 #: With the two-process tests, on one xdist worker (``--dist loadgroup``).
 pytestmark = pytest.mark.xdist_group("dds")
-CONFIG = RosConfig(timeouts=Timeouts(robot=3.0, startup=30.0, settle=0.2))
+#: No test here is about a robot gone (test_live's kill test is): 30 s of silence, so that a
+#: loaded machine holding the scripted robot's thread does not end a run early.
+CONFIG = RosConfig(timeouts=Timeouts(robot=30.0, startup=30.0, settle=0.2))
 #: What the scripted robot does at robot time t: the odometry stamp to send (None: none).
 Script = Callable[[float], float | None]
 

@@ -65,6 +65,8 @@ _DRAIN = 50
 #: reuses its wait set (every entity of the node) while the arguments stay the same, and runs
 #: every callback ready in one wait; a new timeout each call would build it anew per message.
 _POLL = 0.05
+#: While a tick waits on a simulated clock it sends its heartbeat again this often (wall s).
+_BEAT = 0.25
 
 
 class RobotGoneError(AdapterError):
@@ -169,8 +171,7 @@ class RosClock:
 
     def sleep_until(self, t: float) -> None:
         deadline = time.monotonic() + self.config.timeouts.robot
-        if self.sim:  # what this tick waits for: a simulator in lockstep steps up to it
-            self._heartbeat.publish(ros_type("rosgraph_msgs/msg/Clock")(clock=m.stamp(t, TYPES)))
+        beat = -math.inf
         while True:
             now = self.now()
             if now >= t - _EPSILON or self.jumped_back is not None:
@@ -180,6 +181,12 @@ class RosClock:
             left = deadline - time.monotonic()
             if left <= 0:
                 return  # bounded: the adapter's next hook tells why
+            if self.sim and time.monotonic() - beat >= _BEAT:
+                # what this tick waits for (a simulator in lockstep steps up to it), again while
+                # it waits: the heartbeat is best effort, a lost one must not stall the pair
+                self._heartbeat.publish(ros_type("rosgraph_msgs/msg/Clock")(
+                    clock=m.stamp(t, TYPES)))
+                beat = time.monotonic()
             self.spin(_POLL if self.sim else min(left, t - now))
 
 

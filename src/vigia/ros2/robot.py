@@ -54,6 +54,8 @@ LOCKSTEP_TIMEOUT = 30.0
 #: Wall seconds of one wait for the heartbeat: always the same, so that rclpy's executor keeps its
 #: wait set and runs every ready callback of one wait (see vigia.ros2.node).
 POLL = 0.05
+#: In lockstep, the clock goes out again this often (wall s) while the robot waits.
+RESEND = 0.25
 
 
 class BaseCommand(Behavior):
@@ -242,6 +244,7 @@ class BenchRobot:
         due = t + self.scenario.step_time - 1e-6
         limit = time.monotonic() + self.lockstep_timeout
         end = limit if until is None else min(limit, until)
+        sent = time.monotonic()
         while self._waited_for < due:
             left = end - time.monotonic()
             if left <= 0:
@@ -249,6 +252,9 @@ class BenchRobot:
                     self._missed += 1
                     self.lockstep = self._missed < 3  # three long silences: it is gone
                 return
+            if time.monotonic() - sent >= RESEND:  # the clock is best effort: say it again
+                self._clock.publish(ros_type("rosgraph_msgs/msg/Clock")(clock=m.stamp(t, TYPES)))
+                sent = time.monotonic()
             self.executor.spin_once(timeout_sec=POLL)
         self._missed = 0
         for _ in range(20):  # the tick's commands, sent before its heartbeat
