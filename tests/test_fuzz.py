@@ -7,11 +7,12 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vigia.fuzz import NASTY, Target, fuzz_one, run, targets
+from vigia.fuzz import NASTY, Target, _peak_rss, fuzz_one, run, targets
 
 CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 #: Seconds of the harness's own mutation loop, and hypothesis examples, in CI (<= 120 s in all).
@@ -65,3 +66,13 @@ def test_no_reader_fails_but_with_a_vigia_error(fuzzing, data):
         seed[at:at + width] = value
     outcome, _, where = fuzz_one(target, bytes(seed), folder)
     assert not outcome.startswith("crash") and outcome != "slow", (target.name, outcome, where)
+
+
+def test_the_peak_memory_is_the_runs_own():
+    """A worker that held a large block before the run: the run's peak leaves it out."""
+    block = np.ones(96 << 20)  # 768 MiB, every page touched
+    del block
+    before = _peak_rss()
+    result = run(inputs=20, only=["config"])
+    assert before >= 768 << 20
+    assert result.peak_rss < before - (512 << 20)

@@ -19,6 +19,7 @@ test (``tests/test_fuzz.py``) and atheris when it is installed (``--atheris``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import resource
@@ -279,6 +280,7 @@ def run(inputs: int | None = None, seconds: float | None = None, seed: int = 0,
     input and traceback are written into ``keep`` as soon as it is found."""
     rng = np.random.default_rng(seed)
     result = Result()
+    _reset_peak_rss()
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="vigia-fuzz-") as tmp:
         folder = Path(tmp)
@@ -319,8 +321,17 @@ def run(inputs: int | None = None, seconds: float | None = None, seed: int = 0,
     return result
 
 
+def _reset_peak_rss() -> None:
+    """Start the peak resident memory afresh, so that the run's peak is its own and not that of
+    whatever ran before it in the process (a test worker); Linux only (``clear_refs`` 5), else
+    the peak counts from the process's start."""
+    with contextlib.suppress(OSError):
+        Path("/proc/self/clear_refs").write_text("5", encoding="ascii")
+
+
 def _peak_rss() -> int:
-    """The process's peak resident memory, bytes (Linux reports KiB)."""
+    """The process's peak resident memory since :func:`_reset_peak_rss`, bytes (Linux reports
+    KiB)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
