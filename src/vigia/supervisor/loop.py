@@ -165,12 +165,14 @@ class Supervisor:
                                   f"{', '.join(sorted(observable))}): set its component")
 
     def warm_up(self) -> None:
-        """Do once, and forget, what the first steps will do: a belief update for each action and
-        a decision. Compiled kernels (numba) take seconds on a cold cache; a live robot that
-        waits for the first decision must not wait for them. Call it before connecting."""
+        """Do once, and forget, what the steps will do: a belief update and a prediction (a step
+        without usable telemetry) for each action, and a decision. Compiled kernels (numba) take
+        seconds on a cold cache and hold the interpreter meanwhile; a live robot that waits for
+        a decision must not wait for them. Call it before connecting."""
         belief = self.updater.start()
         for action in range(len(self.model.actions)):
             self.updater.update_or_predict(belief, action, self.updater.observation(()))
+            self.updater.predict(belief, action)
         self.decisor.decide(belief)
         self.decisor.reset()
 
