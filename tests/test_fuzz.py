@@ -48,7 +48,8 @@ def test_a_bounded_fuzz_run_finds_no_defect(monkeypatch):
     result = run(seconds=CI_SECONDS, seed=int(os.environ.get("GITHUB_RUN_NUMBER", "0")))
     assert result.inputs > 500
     assert not result.defects, [(n, o, d[:200], w) for n, o, d, w in result.defects[:3]]
-    assert result.peak_rss < 1 << 30
+    # what the run took above what the worker held before it stays within the budget it ran under
+    assert result.peak_rss - result.start_rss < int(BUDGET["VIGIA_MEMORY_BUDGET"])
 
 
 @pytest.mark.skipif(not CI, reason="the hypothesis search over the readers is for CI (CI=true)")
@@ -76,3 +77,4 @@ def test_the_peak_memory_is_the_runs_own():
     result = run(inputs=20, only=["config"])
     assert before >= 768 << 20
     assert result.peak_rss < before - (512 << 20)
+    assert result.start_rss > 0

@@ -226,7 +226,10 @@ class Result:
     counts: dict[str, Counter[str]] = field(default_factory=dict)
     slowest: dict[str, float] = field(default_factory=dict)
     defects: list[tuple[str, str, bytes, str]] = field(default_factory=list)
+    #: Peak resident memory during the run, and resident memory at its start (bytes): their
+    #: difference is what the run itself took, whatever the process held before.
     peak_rss: int = 0
+    start_rss: int = 0
     seconds: float = 0.0
 
     @property
@@ -280,7 +283,7 @@ def run(inputs: int | None = None, seconds: float | None = None, seed: int = 0,
     input and traceback are written into ``keep`` as soon as it is found."""
     rng = np.random.default_rng(seed)
     result = Result()
-    _reset_peak_rss()
+    result.start_rss = _reset_peak_rss()
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="vigia-fuzz-") as tmp:
         folder = Path(tmp)
@@ -321,12 +324,17 @@ def run(inputs: int | None = None, seconds: float | None = None, seed: int = 0,
     return result
 
 
-def _reset_peak_rss() -> None:
+def _reset_peak_rss() -> int:
     """Start the peak resident memory afresh, so that the run's peak is its own and not that of
-    whatever ran before it in the process (a test worker); Linux only (``clear_refs`` 5), else
-    the peak counts from the process's start."""
+    whatever ran before it in the process (a test worker), and return the resident memory now,
+    bytes; Linux only (``clear_refs`` 5, ``VmRSS``), else the peak counts from the process's
+    start and 0 is returned."""
     with contextlib.suppress(OSError):
         Path("/proc/self/clear_refs").write_text("5", encoding="ascii")
+        for line in Path("/proc/self/status").read_text(encoding="ascii").splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+    return 0
 
 
 def _peak_rss() -> int:
