@@ -17,3 +17,7 @@ def test_demo_prints_a_new_path_and_writes_the_figure(
     assert "invisible-obstacle: reached" in out
     assert (tmp_path / "invisible-obstacle-seed0.png").stat().st_size > 10_000
     assert (tmp_path / "invisible-obstacle-seed0.jsonl").is_file()
+    # the README shows this output: each decision and the outcome line as printed now
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    shown = [line for line in out.splitlines() if " -> " in line or "reached after" in line]
+    assert shown and all(line in readme for line in shown), [l for l in shown if l not in readme]
