@@ -1,18 +1,21 @@
 """Speed of the exact belief update (eq. 6) and of the decisors on the paper's robot model.
 
 Prints two tables. Beliefs: the single update (goal: median 2 us or less, the Python call
-included) and batched updates (goal: 10,000,000 beliefs/s or more at batch 4096 on two cores),
-each with its ratio against a plain numpy baseline run in the same process: ``x = b @ T[a] *
-O[a][:, z]``, ``x / x.sum()``, one belief at a time; against the previous kernel
-(:class:`KroneckerBlas`: one Kronecker split ``kron(F, G)`` of each ``T[a]`` applied as two
-numpy/BLAS products per action group, then a compiled observe-and-normalize pass); and against
-the passes kernel (the same :class:`~vigia.belief.BeliefUpdater` without its tile kernel: what
-batches ran before it), all run turn by turn so that load weighs on all alike. The batch holds
-beliefs, actions and observations as they occur: robot episodes run under MLS, half from the
-nominal state, half from a random one. A second batch is all FP (the action with 16
-observations). The ceiling rows are a bare loop of independent multiply-adds in registers
-(numba, the same compiler), on one thread and on two: the machine's measured peak, and the FP
-batch's rate at that peak given its multiply-adds per belief. Decisors: ``decide_batch`` on
+included) and batched updates (goal: 10,000,000 beliefs/s or more at batch 4096 on two cores)
+of the vector kernel (:mod:`vigia.belief._vector`: one belief at a time on whole 8-double
+registers), each with its ratio against a plain numpy baseline run in the same process (``x =
+b @ T[a] * O[a][:, z]``, ``x / x.sum()``, one belief at a time) and against the current kernel
+(the same :class:`~vigia.belief.BeliefUpdater` on the kernels before this one: the tile kernel
+for batches, ``update_one`` for the single update); beside them the batch on one thread, the
+passes kernel (before the tile kernel) and the previous :class:`KroneckerBlas` kernel (one
+Kronecker split ``kron(F, G)`` of each ``T[a]`` as two numpy/BLAS products per action group,
+then a compiled observe-and-normalize pass), all run turn by turn so that load weighs on all
+alike. The batch holds beliefs, actions and observations as they occur: robot episodes run
+under MLS, half from the nominal state, half from a random one. A second batch is all FP (the
+action with 16 observations). The ceiling rows are bare loops of independent multiply-adds in
+registers, on one thread and on two, of 4 doubles a vector (what numba makes of plain code on
+this CPU) and of 8 (AVX-512, as the vector kernel): the machine's measured peaks, and the FP
+batch's rate at each given its lane multiply-adds per belief. Decisors: ``decide_batch`` on
 10,000 beliefs, against the same decisor's ``decide`` one belief at a time. The belief table is
 written into ``--doc`` between the ``bench_belief`` markers.
 
@@ -31,8 +34,14 @@ from pathlib import Path
 import numba
 import numpy as np
 from doctable import write_between
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from vigia.belief import BeliefUpdater, kronecker_factors
+from vigia.belief._vector import _fma as fma
+from vigia.belief.kernel import SPARSE
 from vigia.decision import STRATEGIES, make_decisor, solved_decisor
 from vigia.formats import load_model
 from vigia.model import POMDP
@@ -43,6 +52,8 @@ BATCH = 4096
 SINGLE_GOAL_US = 2.0
 BATCH_GOAL = 10_000_000
 BEGIN, END = "<!-- bench_belief: begin -->", "<!-- bench_belief: end -->"
+#: Seconds between two functions' turns (see :func:`interleaved`).
+PAUSE = 0.02
 #: Multiply-adds per round of the ceiling loop (16 independent chains of 4 doubles).
 CEILING_WIDTH = 64
 
@@ -64,27 +75,77 @@ def _fma_chains_parallel(rounds, seed, threads):  # pragma: no cover (compiled)
     return total
 
 
-def fma_ceiling(threads: int, rounds: int = 2_000_000) -> tuple[float, float]:
-    """Multiply-adds of :func:`_fma_chains` on ``threads`` threads per wall second and per
-    CPU second of the process: the best of three runs each."""
+#: Registers of eight doubles in the 512-bit ceiling loop (independent chains).
+WIDE_CHAINS = 12
+
+
+@intrinsic
+def _fma512_rounds(typingctx, rounds):
+    """``rounds`` rounds of one multiply-add on each of ``WIDE_CHAINS`` vectors of eight
+    doubles (the vector kernel's registers); their sum."""
+    sig = types.float64(rounds)
+
+    def codegen(context, builder, sig, args):
+        vec = ir.VectorType(ir.DoubleType(), 8)
+        chains = [cgutils.alloca_once_value(builder, ir.Constant(vec, [1.0 + i / 64] * 8))
+                  for i in range(WIDE_CHAINS)]
+        m, c = ir.Constant(vec, [0.9999999] * 8), ir.Constant(vec, [1e-9] * 8)
+        with cgutils.for_range(builder, args[0]):
+            for chain in chains:
+                builder.store(fma(builder, builder.load(chain), m, c), chain)
+        total = builder.load(chains[0])
+        for chain in chains[1:]:
+            total = builder.fadd(total, builder.load(chain))
+        return builder.extract_element(total, ir.Constant(ir.IntType(32), 0))
+
+    return sig, codegen
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _fma512_parallel(rounds, threads):  # pragma: no cover (compiled)
+    total = 0.0
+    for _ in numba.prange(threads):
+        total += _fma512_rounds(rounds)
+    return total
+
+
+def fma_ceiling(threads: int, wide: bool, rounds: int = 1_000_000) -> tuple[float, float]:
+    """Lane multiply-adds per wall second and per CPU second of the process of a bare loop on
+    ``threads`` threads: :func:`_fma_chains` (what numba makes of plain code: 4 doubles per
+    vector here) or, ``wide``, :func:`_fma512_rounds`; the best of three runs each."""
     seed = np.ones(CEILING_WIDTH)
-    _fma_chains_parallel(10, seed, threads)
+    width = 8 * WIDE_CHAINS if wide else CEILING_WIDTH
+
+    def run(n: int) -> None:
+        if wide:
+            _fma512_parallel(n, threads)
+        else:
+            _fma_chains_parallel(n, seed, threads)
+
+    run(10)
     wall = cpu = 0.0
     for _ in range(3):
         began, began_cpu = time.perf_counter(), time.process_time()
-        _fma_chains_parallel(rounds, seed, threads)
-        work = threads * rounds * CEILING_WIDTH
+        run(rounds)
+        work = threads * rounds * width
         wall = max(wall, work / (time.perf_counter() - began))
         cpu = max(cpu, work / (time.process_time() - began_cpu))
     return wall, cpu
 
 
 def multiply_adds(updater: BeliefUpdater, a: int) -> int:
-    """Multiply-adds of one belief's update with action ``a`` in the tile kernel: each pass's
-    ``S / k`` times its non-zeros, then the observation and its sum (``2 S``)."""
+    """Lane multiply-adds (or multiplies, adds) of one belief's update with action ``a`` in
+    the vector kernel: ``S k`` per factor's pass (zeros included: it runs on whole registers),
+    eight per entry of a block-sparse pass, then the observation, its sum and the
+    normalization (``3 S``)."""
     S = updater.num_states
-    passes = updater.tile_plans[a] or []
-    return sum(S // len(p.factor) * int(np.count_nonzero(p.factor)) for p in passes) + 2 * S
+    total = 3 * S
+    for p in (updater.vector_plans or [[]] * (a + 1))[a]:
+        if p.kind == SPARSE:
+            total += 8 * int(np.count_nonzero(np.any(p.factor.reshape(S, -1, 8) != 0, axis=2)))
+        else:
+            total += S * len(p.factor)
+    return total
 
 
 @numba.njit(cache=True, nogil=True)
@@ -155,11 +216,14 @@ def per_call(fn: Callable[[], object], number: int, repeat: int, cpu: list[float
 def interleaved(fns: dict[str, tuple[Callable[[], object], int]], repeat: int
                 ) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
     """Wall and CPU seconds per call of each ``(fn, number)``, the functions taking turns, so
-    that a load that comes and goes weighs on all of them alike."""
+    that a load that comes and goes weighs on all of them alike; a pause before each, so that
+    the threads the one before left spinning (OpenBLAS's after the BLAS baselines) have gone
+    to sleep and take nothing from it."""
     found: dict[str, list[float]] = {name: [] for name in fns}
     cpu: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeat):
         for name, (fn, number) in fns.items():
+            time.sleep(PAUSE)
             found[name] += per_call(fn, number, 1, cpu[name])
     return found, cpu
 
@@ -201,8 +265,11 @@ def main() -> None:
     args = parser.parse_args()
     model = load_model("robot")
     updater = BeliefUpdater(model)
+    current = BeliefUpdater(model)
+    current._use_vector_kernel(False)  # the tile kernel (batches), update_one (single): before
     passes = BeliefUpdater(model)
-    passes._tiles = None  # the passes kernel: how batches ran before the tile kernel
+    passes._use_vector_kernel(False)
+    passes._tiles = None  # the passes kernel: batches before the tile kernel
     T = [model.dense_T(a) for a in range(model.num_actions)]
     O = [model.dense_O(a) for a in range(model.num_actions)]
 
@@ -210,91 +277,115 @@ def main() -> None:
         x = b @ T[a] * O[a][:, z]
         return x / x.sum()
 
+    def one_thread(fn: Callable[[], object]) -> Callable[[], object]:
+        def run() -> object:
+            threads = numba.get_num_threads()
+            numba.set_num_threads(1)
+            try:
+                return fn()
+            finally:
+                numba.set_num_threads(threads)
+        return run
+
     beliefs, actions, observations = occurring_batch(model, BATCH, steps=20, seed=1)
     fp_only = np.zeros(BATCH, dtype=np.int64)
     fp_obs = np.array([np.random.default_rng(2).choice(model.num_observations, p=O[0][s])
                        for s in np.argmax(beliefs, axis=1)])
     b, a, z = beliefs[0], int(actions[0]), int(observations[0])
-    np.testing.assert_allclose(updater.update(b, a, z), baseline(b, a, z), rtol=1e-12)
+    for kernel in (updater, current):
+        np.testing.assert_allclose(kernel.update(b, a, z), baseline(b, a, z), rtol=1e-12)
     old = KroneckerBlas(model)
     for acts, obs in ((actions, observations), (fp_only, fp_obs)):
         exact = np.array([baseline(*row) for row in zip(beliefs, acts, obs, strict=True)])
-        for kernel in (updater, passes, old):
+        for kernel in (updater, current, passes, old):
             np.testing.assert_allclose(kernel.update_batch(beliefs, acts, obs), exact,
                                        rtol=1e-12, atol=1e-300)
 
     load_before = os.getloadavg()[0]
     print(f"robot model: {model.num_states} states, {model.num_actions} actions, "
           f"{model.num_observations} observations; {os.cpu_count()} cores, load "
-          f"{load_before:.2f}, {numba.get_num_threads()} numba threads, "
+          f"{load_before:.2f}, {numba.get_num_threads()} numba threads "
+          f"({numba.threading_layer()}, OMP_WAIT_POLICY="
+          f"{os.environ.get('OMP_WAIT_POLICY', 'unset')}), "
           f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
     mix = {model.actions[i]: int(n) for i, n in enumerate(np.bincount(actions,
                                                                        minlength=7)) if n}
     print(f"occurring batch: actions {mix}, {len(set(zip(actions, observations, strict=True)))} "
           f"(action, observation) pairs; the single update: action {model.actions[a]}")
     print()
-    per = {"single": 1, "numpy single": 1, "mix": BATCH, "FP": BATCH, "passes mix": BATCH,
-           "passes FP": BATCH, "old mix": BATCH, "old FP": BATCH, "numpy loop": 256}
-    times, cpu = interleaved({
+    batch = {"mix": (actions, observations), "FP": (fp_only, fp_obs)}
+    fns: dict[str, tuple[Callable[[], object], int]] = {
         "single": (lambda: updater.update(b, a, z), 2000),
+        "current single": (lambda: current.update(b, a, z), 2000),
         "numpy single": (lambda: baseline(b, a, z), 2000),
-        "mix": (lambda: updater.update_batch(beliefs, actions, observations), 10),
-        "FP": (lambda: updater.update_batch(beliefs, fp_only, fp_obs), 10),
-        "passes mix": (lambda: passes.update_batch(beliefs, actions, observations), 10),
-        "passes FP": (lambda: passes.update_batch(beliefs, fp_only, fp_obs), 10),
-        "old mix": (lambda: old.update_batch(beliefs, actions, observations), 10),
-        "old FP": (lambda: old.update_batch(beliefs, fp_only, fp_obs), 10),
         "numpy loop": (lambda: [baseline(*row) for row in zip(
             beliefs[:256], actions[:256], observations[:256], strict=True)], 2),
-    }, repeat=args.repeat)
-    ceiling = {n: fma_ceiling(n) for n in (1, 2)}
+    }
+    for name, (acts, obs) in batch.items():
+        fns[name] = (lambda acts=acts, obs=obs: updater.update_batch(beliefs, acts, obs), 10)
+        fns[f"{name} 1 thread"] = (one_thread(
+            lambda acts=acts, obs=obs: updater.update_batch(beliefs, acts, obs)), 10)
+        for label, kernel in (("current", current), ("passes", passes), ("old", old)):
+            fns[f"{label} {name}"] = (
+                lambda kernel=kernel, acts=acts, obs=obs: kernel.update_batch(beliefs, acts, obs),
+                10)
+    per = {name: 1 if "single" in name else 256 if name == "numpy loop" else BATCH
+           for name in fns}
+    times, cpu = interleaved(fns, repeat=args.repeat)
+    ceiling = {(n, wide): fma_ceiling(n, wide) for wide in (False, True) for n in (1, 2)}
     load_after = os.getloadavg()[0]
     median = {k: statistics.median(v) / per[k] for k, v in times.items()}
     best = {k: min(v) / per[k] for k, v in times.items()}
     median_cpu = {k: statistics.median(v) / per[k] for k, v in cpu.items()}
     lines = ["| per belief | wall median | wall best | CPU median | rate (wall median) | "
-             "vs numpy | vs passes kernel | vs old kernel | goal |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    rows = (("single (Python call included)", "single", "numpy single", None, None),
-            ("numpy: `b @ T[a] * O[a][:, z]`, normalized", "numpy single", "numpy single",
-             None, None),
-            ("batch 4096, occurring mix (tile kernel)", "mix", "numpy loop", "passes mix",
-             "old mix"),
-            ("batch 4096, all FP (tile kernel)", "FP", "numpy loop", "passes FP", "old FP"),
-            ("passes kernel (before), occurring mix", "passes mix", "numpy loop", "passes mix",
-             "old mix"),
-            ("passes kernel (before), all FP", "passes FP", "numpy loop", "passes FP",
-             "old FP"),
-            ("old kernel (KroneckerBlas), occurring mix", "old mix", "numpy loop",
-             "passes mix", "old mix"),
-            ("old kernel (KroneckerBlas), all FP", "old FP", "numpy loop", "passes FP",
-             "old FP"),
-            ("numpy, one belief at a time", "numpy loop", "numpy loop", None, None))
-    for label, key, base, before, previous in rows:
+             "vs numpy | vs current kernel | goal |",
+             "|---|---|---|---|---|---|---|---|"]
+    rows = [("single, vector kernel (Python call included)", "single", "numpy single",
+             "current single"),
+            ("single, current kernel (`update_one`)", "current single", "numpy single",
+             "current single"),
+            ("numpy: `b @ T[a] * O[a][:, z]`, normalized", "numpy single", "numpy single", None)]
+    for name, what in (("mix", "occurring mix"), ("FP", "all FP")):
+        rows += [(f"batch 4096, {what} (vector kernel)", name, "numpy loop", f"current {name}"),
+                 (f"batch 4096, {what} (vector kernel, 1 thread)", f"{name} 1 thread",
+                  "numpy loop", f"current {name}"),
+                 (f"current kernel (tile), {what}", f"current {name}", "numpy loop",
+                  f"current {name}"),
+                 (f"passes kernel (before the tile kernel), {what}", f"passes {name}",
+                  "numpy loop", f"current {name}"),
+                 (f"old kernel (KroneckerBlas), {what}", f"old {name}", "numpy loop",
+                  f"current {name}")]
+    rows.append(("numpy, one belief at a time", "numpy loop", "numpy loop", None))
+    for label, key, base, previous in rows:
         goal = ""
         if key == "single":
             goal = "met" if median[key] * 1e6 <= SINGLE_GOAL_US else "MISSED"
         elif key in ("mix", "FP"):
             goal = "met" if 1 / median[key] >= BATCH_GOAL else "MISSED"
-        vs_before = "" if before is None else f"{median[before] / median[key]:.2f}x"
-        vs_old = "" if previous is None else f"{median[previous] / median[key]:.2f}x"
+        vs_current = "" if previous is None else f"{median[previous] / median[key]:.2f}x"
         lines.append(f"| {label} | {median[key] * 1e6:.3f} us | {best[key] * 1e6:.3f} us | "
                      f"{median_cpu[key] * 1e6:.3f} us | {1 / median[key]:,.0f}/s | "
-                     f"{median[base] / median[key]:.2f}x | {vs_before} | {vs_old} | {goal} |")
+                     f"{median[base] / median[key]:.2f}x | {vs_current} | {goal} |")
     fma = multiply_adds(updater, 0)
-    for n, (wall, per_cpu) in ceiling.items():
-        lines.append(f"| ceiling: bare multiply-add loop, {n} thread{'s' * (n > 1)} | "
-                     f"{wall / 1e9:.1f} G/s | | {per_cpu / 1e9:.1f} G per CPU s | FP at that "
-                     f"rate: {wall / fma:,.0f}/s | | | | FP batch: "
-                     f"{fma / median_cpu['FP'] / per_cpu:.0%} of it per CPU s |")
+    for (n, wide), (wall, per_cpu) in ceiling.items():
+        lines.append(f"| ceiling: bare multiply-add loop, {'8' if wide else '4'} doubles a "
+                     f"vector, {n} thread{'s' * (n > 1)} | {wall / 1e9:.1f} G/s | | "
+                     f"{per_cpu / 1e9:.1f} G per CPU s | FP at that rate: {wall / fma:,.0f}/s | "
+                     f"| | FP batch: {fma / median_cpu['FP'] / per_cpu:.0%} of it per CPU s |")
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     footer = (f"\n\n`benchmarks/bench_belief.py`, {when}, {args.repeat} interleaved "
               f"repetitions; load average {load_before:.1f} before "
               f"and {load_after:.1f} after on {os.cpu_count()} cores (shared), "
               f"{numba.get_num_threads()} numba threads. Wall: seconds per belief of each "
               "repetition; CPU: the process's CPU seconds (all threads) per belief. FP's update "
-              f"is {fma:,} multiply-adds in the tile kernel (its factors one by one, the "
-              "observation and its sum).")
+              f"is {fma:,} lane multiply-adds in the vector kernel (each factor's pass on whole "
+              "registers, zeros included; the observation, its sum and the normalization). "
+              "\"Current kernel\": the tile kernel for batches and `update_one` for the single "
+              "update, as before this kernel.")
+    if max(load_before, load_after) > 1.5:
+        footer += (" The machine was loaded: the absolute figures are this process's share of "
+                   "it (the kernel scheduler shares the cores between sessions, whatever their "
+                   "nice values), the ratios between rows hold.")
     text = "\n".join(lines)
     print(text + footer)
     if args.doc.is_file():

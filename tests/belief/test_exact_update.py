@@ -239,14 +239,17 @@ def test_the_lane_helpers_are_the_generators_output():
         _lanes.TILE)
 
 
-def test_the_tile_kernel_keeps_partial_tiles_and_impossible_rows_apart():
-    """A small batch (the serial kernel) whose (action, observation) groups fill partial
+@pytest.mark.parametrize("vector", [True, False])
+def test_the_batch_kernels_keep_partial_tiles_and_impossible_rows_apart(vector):
+    """A small batch (the serial kernels) whose (action, observation) groups fill partial
     tiles, with one impossible observation: every other row equals plain numpy eq. 6, the
-    impossible one raises naming its row, or keeps its prediction."""
+    impossible one raises naming its row, or keeps its prediction; in the vector kernel and in
+    the tile kernel before it."""
     from vigia.formats import load_model
 
     model = load_model("robot")
     updater = BeliefUpdater(model)
+    updater._use_vector_kernel(vector)
     assert updater._tiles is not None  # every action factors or is sparse: the tile kernel
     rng = np.random.default_rng(12)
     B = 37
@@ -264,6 +267,7 @@ def test_the_tile_kernel_keeps_partial_tiles_and_impossible_rows_apart():
     with pytest.raises(ImpossibleObservationError, match="from belief 5 of the batch"):
         updater.update_batch(beliefs, actions, observations)
     keeping = BeliefUpdater(model, on_impossible="predict")
+    keeping._use_vector_kernel(vector)
     with pytest.warns(ImpossibleObservationWarning):
         out = keeping.update_batch(beliefs, actions, observations)
     np.testing.assert_allclose(out[5], predicted, rtol=1e-12, atol=1e-300)
@@ -272,11 +276,13 @@ def test_the_tile_kernel_keeps_partial_tiles_and_impossible_rows_apart():
         np.testing.assert_allclose(out[i], x / x.sum(), rtol=1e-12, atol=1e-300)
 
 
-def test_the_tile_kernel_refuses_what_is_no_distribution_naming_the_row():
+@pytest.mark.parametrize("vector", [True, False])
+def test_the_batch_kernels_refuse_what_is_no_distribution_naming_the_row(vector):
     from vigia.formats import load_model
 
     model = load_model("robot")
     updater = BeliefUpdater(model)
+    updater._use_vector_kernel(vector)
     beliefs = np.tile(model.start, (40, 1))
     actions, observations = np.zeros(40, dtype=np.int64), np.zeros(40, dtype=np.int64)
     for row, value, message in ((3, 0.5, "belief 3 of the batch sums to 1.5"),
@@ -288,3 +294,102 @@ def test_the_tile_kernel_refuses_what_is_no_distribution_naming_the_row():
             bad[row, 0] -= value  # still sums to 1
         with pytest.raises(VigiaError, match=message):
             updater.update_batch(bad, actions, observations)
+
+
+def _vector_model() -> POMDP:
+    """96 states whose actions take every kind of pass of the vector kernel: mix passes (factors
+    of 2, 3 and 4 states along strides of 8 and more), xor passes (8 states along strides 1 and
+    2, 2 along 1), block-sparse ones (a factor of 3 along stride 1, of 32 along 3, and a dense
+    transition without factors), and none (the identity)."""
+    rng = np.random.default_rng(21)
+
+    def f(n: int) -> np.ndarray:
+        return rng.dirichlet(np.full(n, 0.7), size=n)
+
+    def kron(*factors: np.ndarray) -> np.ndarray:
+        out = factors[0]
+        for g in factors[1:]:
+            out = np.kron(out, g)
+        return out
+
+    S, Z = 96, 5
+    T = (kron(f(2), f(3), f(8), f(2)), kron(f(4), f(3), f(8)), kron(f(32), f(3)),
+         rng.dirichlet(np.ones(S), size=S), np.eye(S))
+    O = tuple(rng.dirichlet(np.ones(Z), size=S) for _ in T)
+    return POMDP(tuple(f"s{i}" for i in range(S)), tuple(f"a{i}" for i in range(len(T))),
+                 tuple(f"z{i}" for i in range(Z)), 0.9, np.full(S, 1.0 / S), T, O,
+                 RewardRules.from_rows([]), source="vector.pomdp")
+
+
+def test_the_vector_kernel_takes_every_kind_of_pass_as_plain_numpy_eq6():
+    """Every pass shape of the vector kernel, single and batched (parallel and serial), against
+    plain numpy ``b @ T[a] * O[a][:, z]`` normalized, an independent oracle, at rtol 1e-12."""
+    from vigia.belief.kernel import AXIS, SPARSE
+
+    model = _vector_model()
+    updater = BeliefUpdater(model)
+    assert updater._vector is not None
+    shapes = [[(p.kind, len(p.factor), p.inner) for p in ps] for ps in updater.vector_plans]
+    assert shapes == [[(AXIS, 2, 48), (AXIS, 3, 16), (AXIS, 8, 2), (AXIS, 2, 1)],
+                      [(AXIS, 4, 24), (AXIS, 3, 8), (AXIS, 8, 1)],
+                      [(SPARSE, 96, 1), (SPARSE, 96, 1)], [(SPARSE, 96, 1)], []]
+    rng = np.random.default_rng(22)
+    B = 600  # at least PARALLEL_GROUP: the parallel kernel; its first 40 rows the serial one
+    beliefs = rng.dirichlet(np.full(model.num_states, 0.4), size=B)
+    actions = rng.integers(model.num_actions, size=B)
+    observations = rng.integers(model.num_observations, size=B)
+    T = [model.dense_T(a) for a in range(model.num_actions)]
+    O = [model.dense_O(a) for a in range(model.num_actions)]
+    expected = np.array([b @ T[a] * O[a][:, z] for b, a, z in zip(beliefs, actions, observations,
+                                                                   strict=True)])
+    expected /= expected.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(updater.update_batch(beliefs, actions, observations), expected,
+                               rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(updater.update_batch(beliefs[:40], actions[:40],
+                                                    observations[:40]), expected[:40],
+                               rtol=1e-12, atol=1e-300)
+    for i in range(0, B, 15):
+        np.testing.assert_allclose(updater.update(beliefs[i], int(actions[i]),
+                                                  int(observations[i])), expected[i],
+                                   rtol=1e-12, atol=1e-300)
+
+
+def test_the_single_updates_fast_path_refuses_what_it_cannot_take():
+    """What the compiled entry point must not take goes the checked way: a strided view (the
+    same numbers), a read-only array, a belief of the wrong length or no distribution, indices
+    out of range or past int64."""
+    model = _vector_model()
+    updater = BeliefUpdater(model)
+    rng = np.random.default_rng(23)
+    b = rng.dirichlet(np.ones(model.num_states))
+    want = updater.update(b, 1, 2)
+    strided = np.repeat(b, 2)[::2]
+    assert strided.strides != b.strides
+    np.testing.assert_array_equal(updater.update(strided, 1, 2), want)
+    frozen = b.copy()
+    frozen.flags.writeable = False
+    np.testing.assert_array_equal(updater.update(frozen, 1, 2), want)
+    with pytest.raises(VigiaError, match="shape"):
+        updater.update(b[:-1], 1, 2)
+    with pytest.raises(VigiaError, match="sums to 2"):
+        updater.update(2 * b, 1, 2)
+    with pytest.raises(VigiaError, match="action index 7 is outside"):
+        updater.update(b, 7, 2)
+    with pytest.raises(VigiaError, match="observation index 5 is outside"):
+        updater.update(b, 1, 5)
+    with pytest.raises(VigiaError, match="action must be integer indices"):
+        updater.update(b, 2**70, 2)  # no OverflowError from the entry point's conversion
+
+
+def test_a_kernels_parallel_and_serial_compilations_keep_apart_in_the_cache():
+    """numba keys its cache by a function's name and signature, not its options: the serial
+    twins carry their own names, so neither loads the other's machine code."""
+    from vigia.belief import kernel
+
+    for parallel, serial in ((kernel.vector_batch, kernel.vector_batch_serial),
+                             (kernel.update_tiles, kernel.update_tiles_serial),
+                             (kernel.update_group, kernel.update_group_serial)):
+        assert parallel.targetoptions.get("parallel") and not serial.targetoptions.get(
+            "parallel")
+        assert serial.py_func.__qualname__ == parallel.py_func.__qualname__ + "_serial"
+        assert serial.py_func.__code__.co_code == parallel.py_func.__code__.co_code

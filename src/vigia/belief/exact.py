@@ -25,10 +25,13 @@ from vigia.belief.kernel import (
     BELIEF_TOLERANCE,
     LAST,
     PARALLEL_GROUP,
+    VECTOR_LANES,
+    entry_point,
     group_by_action,
     kronecker_chain,
     kronecker_factors,
     pack,
+    pack_vector,
     plan,
     slp_vectorized,
     tile_batch,
@@ -38,6 +41,10 @@ from vigia.belief.kernel import (
     update_one,
     update_tiles,
     update_tiles_serial,
+    vector_batch,
+    vector_batch_serial,
+    vector_one,
+    vector_plan,
 )
 from vigia.errors import ImpossibleObservationError, VigiaError
 from vigia.model import POMDP
@@ -153,11 +160,31 @@ class BeliefUpdater:
         self._ints, self._floats = pack(self.plans, columns, self.num_observations)
         self._tiles = None if None in self.tile_plans else pack(
             self.tile_plans, columns, self.num_observations)
-        if not update_one.signatures:  # compiled (or read from the cache) with SLP on, once
-            with slp_vectorized():
-                S = self.num_states
-                update_one(np.full(S, 1.0 / S), 0, 0, self._ints, self._floats, np.empty(S))
+        #: Per action, the vector kernel's passes (dense models of a multiple of 8 states):
+        #: single updates and batches use it where there is one.
+        self.vector_plans = None if self._sparse or self.num_states % VECTOR_LANES else [
+            vector_plan(model.dense_T(a), chain) for a, chain in enumerate(chains)]
+        self._packed_vector = None if self.vector_plans is None else pack_vector(
+            self.vector_plans, columns, self.num_observations)
         self._scratch = np.empty(0)
+        self._use_vector_kernel(True)
+
+    def _use_vector_kernel(self, use: bool) -> None:
+        """Run on the vector kernel where the model has one (``use``), else on the kernels
+        before it (the tile kernel for batches, ``update_one`` for single updates: what
+        benchmarks/bench_belief.py compares against)."""
+        self._vector = self._packed_vector if use else None
+        S = self.num_states
+        if self._vector is None:
+            tables = self._ints, self._floats
+            with slp_vectorized():  # compiled (or read from the cache) with SLP on, once
+                single = entry_point(update_one, np.full(S, 1.0 / S), 0, 0, *tables,
+                                     np.empty(S))
+        else:
+            tables = self._vector
+            single = entry_point(vector_one, np.full(S, 1.0 / S), 0, 0, *tables, np.empty(S))
+        #: The single update's compiled call and its tables (see :meth:`update`).
+        self._single, (self._single_ints, self._single_floats) = single, tables
 
     # -- indices ---------------------------------------------------------------------------
 
@@ -199,12 +226,17 @@ class BeliefUpdater:
                ) -> np.ndarray:
         """The posterior belief after doing ``action`` in ``belief`` and observing
         ``observation`` (eq. 6); a new array."""
-        # The fast path: a float64 vector and int indices go straight to the kernel, which
-        # checks the ranges and the shape itself (about 1 us in all on a quiet machine).
+        # The fast path: a float64 vector and int indices go straight to the compiled kernel
+        # (its entry point: no type dispatch), which checks the ranges, the shape, the strides
+        # and that the belief is a distribution itself.
         if (type(belief) is np.ndarray and belief.ndim == 1 and belief.dtype is _FLOAT
                 and type(action) is int and type(observation) is int):
             out = np.empty(self.num_states)
-            total = update_one(belief, action, observation, self._ints, self._floats, out)
+            try:
+                total = self._single(belief, action, observation, self._single_ints,
+                                     self._single_floats, out)
+            except OverflowError:  # an index past int64: the checks below word it
+                total = -2.0
             if 0.0 < total < np.inf:
                 return out
         posterior, impossible = self.update_or_predict(belief, action, observation)
@@ -220,7 +252,7 @@ class BeliefUpdater:
         a, z = self._action(action), self._observation(observation)
         belief = self._beliefs(belief, 1)
         out = np.empty(self.num_states)
-        total = update_one(belief, a, z, self._ints, self._floats, out)
+        total = self._one(belief, a, z, out)
         if total == -1.0:  # no passes for a: a BLAS or sparse product first
             row = np.zeros(1, dtype=np.int64)
             status = self._group(belief[None], row, a, np.array([z]), out[None], row)
@@ -230,6 +262,11 @@ class BeliefUpdater:
         if not np.all(np.isfinite(belief)):
             raise VigiaError("belief has non-finite entries: " + repr(belief[:8]))
         return self.predict(belief, a), self._why_impossible(belief, a, z)
+
+    def _one(self, belief: np.ndarray, a: int, z: int, out: np.ndarray) -> float:
+        """One belief's update into ``out`` by the kernel for this model: the observation's
+        probability, -1 where ``a`` has no passes, -2 for bad input (see :func:`update_one`)."""
+        return self._single(belief, a, z, self._single_ints, self._single_floats, out)
 
     def _why_impossible(self, belief: np.ndarray, a: int, z: int, row: int | None = None
                         ) -> str:
@@ -312,8 +349,9 @@ class BeliefUpdater:
                      ) -> np.ndarray:
         """Posterior beliefs ``(B, S)`` for beliefs ``(B, S)``, actions ``(B,)`` and
         observations ``(B,)`` (indices); row ``i`` equals ``update(beliefs[i], ...)``."""
-        beliefs = (self._beliefs(beliefs, 2) if self._tiles is None else  # checked in the kernel
-                   np.ascontiguousarray(_as_array(beliefs, self.num_states, 2)))
+        beliefs = (self._beliefs(beliefs, 2) if self._tiles is None and self._vector is None
+                   else np.ascontiguousarray(_as_array(beliefs, self.num_states, 2)))  # checked
+        # in the kernel
         actions = np.ascontiguousarray(_indices(actions, "actions"))
         observations = np.ascontiguousarray(_indices(observations, "observations"))
         B = beliefs.shape[0]
@@ -322,7 +360,9 @@ class BeliefUpdater:
                              f"shapes {actions.shape} and {observations.shape}")
         A, Z = self.model.num_actions, self.num_observations
         out = np.empty((B, self.num_states))
-        if self._tiles is not None:
+        if self._vector is not None:
+            failed = self._update_vector(beliefs, actions, observations, out)
+        elif self._tiles is not None:
             failed = self._update_tiles(beliefs, actions, observations, out)
         else:
             order, bounds = group_by_action(actions, observations, A, Z)
@@ -341,6 +381,24 @@ class BeliefUpdater:
             self._impossible(self._why_impossible(beliefs[i], a, z, i))
             out[i] = self.predict(beliefs[i], a)
         return out
+
+    def _update_vector(self, beliefs: np.ndarray, actions: np.ndarray,
+                       observations: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The batch through the vector kernel into ``out``; the rows that failed (impossible
+        or not finite), for the caller to explain. The kernel checks the indices and that each
+        belief is a distribution; the errors are worded here."""
+        status = np.empty(len(beliefs), dtype=np.int64)
+        if len(beliefs) >= PARALLEL_GROUP:
+            vector_batch(beliefs, actions, observations, *self._vector, out, status,
+                         min(len(beliefs), 8 * numba.get_num_threads()))
+        else:
+            vector_batch_serial(beliefs, actions, observations, *self._vector, out, status, 1)
+        if np.any(status >= 4):
+            A, Z = self.model.num_actions, self.num_observations
+            raise VigiaError(f"actions must lie in 0..{A - 1} and observations in 0..{Z - 1}")
+        if np.any(status >= 2):  # a belief that is no distribution: the typed error names it
+            self._beliefs(beliefs, 2)
+        return np.flatnonzero(status & 1)
 
     def _update_tiles(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray,
                       out: np.ndarray) -> np.ndarray:

@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-from collections.abc import Iterator
+import os
+import types
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numba
@@ -36,6 +38,20 @@ from vigia.belief._lanes import (
     row4,
     row4_add,
 )
+from vigia.belief._vector import (
+    BLOCK_SPARSE,
+    MIX_SIZES,
+    STACK_STATES,
+    XOR_SHAPES,
+    vector_check,
+    vector_update,
+)
+
+# Threads that wait for work sleep rather than spin (GNU OpenMP reads this when numba first
+# loads its OpenMP layer; a value set by the user stands): on a shared machine the spinning
+# threads took the CPU time of the working ones, the parallel batch ran 3 times slower than
+# the serial one (measured at load 3.6 on 2 cores); sleeping costs a wake-up per batch.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 #: Pass kinds: along an axis with ``inner`` > 1 (vectorized over inner), along the last axis
 #: (rows of ``k``, vectorized over the factor's row), or one sparse product (no factors).
@@ -304,6 +320,18 @@ def update_one(belief, a, z, ints, floats, out):  # pragma: no cover (compiled)
     return _observe(out, _0, floats, (ua * Z + uz) * S, S)
 
 
+def serial_twin(fn: types.FunctionType) -> types.FunctionType:
+    """A copy of ``fn`` under the name ``<name>_serial``, for its compilation without
+    ``parallel``: numba's cache keys a compilation by the function's name and signature, not
+    by its options, so two compilations of one function share one cache entry and the second
+    loads the first one's code (found here: the parallel tile kernel ran its serial code)."""
+    name = fn.__name__ + "_serial"
+    twin = types.FunctionType(fn.__code__.replace(co_name=name, co_qualname=name),
+                              fn.__globals__, name, fn.__defaults__, fn.__closure__)
+    twin.__qualname__, twin.__doc__ = name, fn.__doc__
+    return twin
+
+
 def _update_group(source, source_rows, a, observations, skip_last, observe, ints, floats, out,
                  out_rows, status, chunks):  # pragma: no cover (compiled)
     """Eq. 6 for beliefs of one action ``a``: ``source[source_rows[k]]`` (the beliefs, or
@@ -335,7 +363,7 @@ def _update_group(source, source_rows, a, observations, skip_last, observe, ints
 #: The group update compiled twice: spread over the cores, and in the calling thread for small
 #: groups (waking the threads costs more than a few beliefs take; on a loaded machine, much more).
 update_group = numba.njit(cache=True, nogil=True, parallel=True)(_update_group)
-update_group_serial = numba.njit(cache=True, nogil=True)(_update_group)
+update_group_serial = numba.njit(cache=True, nogil=True)(serial_twin(_update_group))
 #: Groups of fewer beliefs than this run in the calling thread.
 PARALLEL_GROUP = 512
 
@@ -556,7 +584,8 @@ def _update_tiles(beliefs, order, tiles, ints, floats, out, status, chunks
 
 #: The tile kernel compiled twice, as the group update: spread over the cores, and serial.
 update_tiles = numba.njit(cache=True, nogil=True, parallel=True, fastmath=CONTRACT)(_update_tiles)
-update_tiles_serial = numba.njit(cache=True, nogil=True, fastmath=CONTRACT)(_update_tiles)
+update_tiles_serial = numba.njit(cache=True, nogil=True, fastmath=CONTRACT)(
+    serial_twin(_update_tiles))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -588,3 +617,151 @@ def tile_batch(actions, observations, A, Z):  # pragma: no cover (compiled)
             tiles[t, 0], tiles[t, 1], tiles[t, 2] = first, min(TILE, counts[key + 1] - first), key
             t += 1
     return order, tiles
+
+
+# -- the vector kernel: one belief at a time on whole AVX-512 registers (vigia.belief._vector) ----
+
+#: Numbers per register of the vector kernel: it runs models of a multiple of this many states.
+VECTOR_LANES = 8
+#: Fields per pass in the vector kernel's table: key, inner or sparse starts, table offset.
+VECTOR_FIELDS = 3
+
+
+def entry_point(dispatcher: numba.core.registry.CPUDispatcher, *args: object
+                ) -> Callable[..., object]:
+    """``dispatcher`` compiled (or read from its cache) for the types of ``args``, called once
+    with them, and its compiled function for exactly those types: calling that skips numba's
+    dispatch on the arguments' types (about 0.4 us of a single update on the loaded 2-core
+    machine). It converts its arguments without checking them, so every call must pass the
+    same types (arrays of the same dtype, dimensions and layout; ints)."""
+    dispatcher(*args)
+    return dispatcher.overloads[tuple(numba.typeof(a) for a in args)].entry_point
+
+
+def vector_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pass]:
+    """The passes of the vector kernel for ``b T``: every Kronecker factor of ``T`` that is
+    no identity its own pass, an :data:`AXIS` pass where :mod:`vigia.belief._vector` has code
+    for its shape, else a :data:`SPARSE` pass of the whole ``S x S`` matrix it is (``T``
+    itself where it has no factors). ``chain`` as for :func:`plan`."""
+    S = len(T)
+    chain = kronecker_chain(T) if chain is None else chain
+    if len(chain) == 1:
+        return [Pass(1, np.asarray(T), 1, SPARSE)]
+    passes, outer = [], 1
+    for f in chain:
+        k = len(f)
+        inner = S // (outer * k)
+        if not np.array_equal(f, np.eye(k)):
+            if (k, inner) in XOR_SHAPES or (inner % VECTOR_LANES == 0 and k in MIX_SIZES):
+                passes.append(Pass(outer, f, inner, AXIS))
+            else:
+                passes.append(Pass(1, np.kron(np.kron(np.eye(outer), f), np.eye(inner)), 1,
+                                   SPARSE))
+        outer *= k
+    return passes
+
+
+def _xor_table(p: Pass) -> np.ndarray:
+    """``C[t, r, w] = f[j ^ t, j]`` for lane ``w`` of register ``r`` of a block, ``j`` the
+    axis index of its state ``8 r + w``."""
+    k, registers = len(p.factor), max(1, len(p.factor) * p.inner // VECTOR_LANES)
+    s = np.arange(registers * VECTOR_LANES)
+    j = (s // p.inner) % k
+    return np.stack([p.factor[j ^ t, j] for t in range(k)])
+
+
+def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The vector kernel's table of every action's passes (:func:`vector_plan`) and the
+    observation columns, as ``(ints, floats)``.
+
+    ``ints``: ``A, Z, S``; ``A + 1`` offsets into the passes; per pass ``key, a, table``
+    (:func:`vigia.belief._vector.vector_update`); then each block-sparse pass's ``S / 8 + 1``
+    starts and its entries' rows. ``floats``: the columns ``(A * Z, S)``, then the passes'
+    tables: a mix pass's factor row by row, a xor pass's ``C`` (:func:`_xor_table`), a
+    block-sparse pass's eight values per entry (row ``l``, register ``b``: ``M[l, 8b:8b + 8]``).
+    """
+    A, S = len(plans), columns.shape[1]
+    passes = [p for ps in plans for p in ps]
+    offsets = np.cumsum([0] + [len(ps) for ps in plans])
+    rows, extra, values = [], [], [columns.ravel()]
+    value_at = columns.size
+    extra_at = HEADER + A + 1 + VECTOR_FIELDS * len(passes)
+    for p in passes:
+        k = len(p.factor)
+        if p.kind == SPARSE:
+            blocks = p.factor.reshape(S, S // VECTOR_LANES, VECTOR_LANES)
+            l, b = np.nonzero(np.any(blocks != 0, axis=2))
+            order = np.lexsort((l, b))  # by output register, rows ascending
+            l, b = l[order], b[order]
+            starts = np.searchsorted(b, np.arange(S // VECTOR_LANES + 1))
+            rows.append((BLOCK_SPARSE, extra_at, value_at))
+            extra += [starts, l]
+            table = blocks[l, b].ravel()
+            extra_at += len(starts) + len(l)
+        elif p.inner % VECTOR_LANES == 0:
+            rows.append((16 * k + VECTOR_LANES, p.inner, value_at))
+            table = p.factor.ravel()
+        else:
+            rows.append((16 * k + p.inner, p.inner, value_at))
+            table = _xor_table(p).ravel()
+        values.append(table)
+        value_at += len(table)
+    ints = np.concatenate([[A, num_observations, S], offsets,
+                           np.array(rows, dtype=np.int64).reshape(-1), *extra]).astype(np.uint64)
+    return ints, np.concatenate(values)
+
+
+@numba.njit(cache=True, nogil=True)
+def vector_one(belief, a, z, ints, floats, out):  # pragma: no cover (compiled)
+    """Eq. 6 for one belief into ``out`` with the vector kernel's table: the observation's
+    probability (0 or not finite where the update failed), or -2 for an index out of range,
+    an array of the wrong shape or strides, or a belief that is no distribution."""
+    A, Z, S = ints[_0], ints[_1], ints[_2]
+    if (a < 0 or a >= A or z < 0 or z >= Z or belief.shape[0] != S or out.shape[0] != S
+            or belief.strides[0] != 8 or out.strides[0] != 8):
+        return -2.0
+    if not vector_check(belief, _0, S, BELIEF_TOLERANCE):
+        return -2.0
+    if S <= STACK_STATES:  # no allocation: a tenth of the update's time on the robot model
+        return vector_update(belief, _0, np.uint64(a), np.uint64(z), ints, floats, None, out, _0)
+    return vector_update(belief, _0, np.uint64(a), np.uint64(z), ints, floats, np.empty(2 * S),
+                         out, _0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _vector_rows(flat_in, actions, observations, ints, floats, flat_out, status, first, end
+                 ):  # pragma: no cover (compiled)
+    """Rows ``first..end`` of a batch (rows of ``S`` in ``flat_in``) into ``flat_out``;
+    ``status[i]``: 0 done, 1 the observation failed (impossible or not finite), 2 the belief
+    is no distribution, 4 its action or observation is out of range."""
+    A, Z, S = ints[_0], ints[_1], ints[_2]
+    work = np.empty(2 * S)
+    for i in range(first, end):
+        a, z = actions[i], observations[i]
+        if a < 0 or a >= A or z < 0 or z >= Z:
+            status[i] = 4
+            continue
+        at = np.uint64(i) * S
+        if not vector_check(flat_in, at, S, BELIEF_TOLERANCE):
+            status[i] = 2
+            continue
+        total = vector_update(flat_in, at, np.uint64(a), np.uint64(z), ints, floats, work,
+                              flat_out, at)
+        status[i] = 0 if total > 0.0 and total < np.inf else 1
+
+
+def _vector_batch(beliefs, actions, observations, ints, floats, out, status, chunks
+                  ):  # pragma: no cover (compiled)
+    """Eq. 6 for a batch ``(B, S)`` (C-contiguous, as ``out``) with the vector kernel,
+    ``status`` as :func:`_vector_rows` says; the rows go to the threads in ``chunks`` chunks."""
+    B = beliefs.shape[0]
+    flat_in, flat_out = beliefs.ravel(), out.ravel()
+    for c in numba.prange(chunks):
+        _vector_rows(flat_in, actions, observations, ints, floats, flat_out, status,
+                     c * B // chunks, (c + 1) * B // chunks)
+
+
+#: The vector batch compiled twice, as the others: spread over the cores, and serial.
+vector_batch = numba.njit(cache=True, nogil=True, parallel=True)(_vector_batch)
+vector_batch_serial = numba.njit(cache=True, nogil=True)(serial_twin(_vector_batch))
