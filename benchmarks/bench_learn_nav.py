@@ -1,10 +1,13 @@
 """The fitted robot model on the bench: learned from tuning runs, judged on evaluation runs.
 
     .venv/bin/python benchmarks/bench_learn_nav.py [--seeds 3] [--jobs 2] [--doc docs/learning.md]
+        [--traces DIR] [--model-out src/vigia/data/robot-fitted.pomdp]
 
 1. Every scenario of the tuning split runs under the hand model (seeds 0..N-1); its traces carry
    the bench's ground truth (``truth``, vigia.bench.truth).
-2. ``vigia.learn.fit`` fits the hand model to those traces (prior strength 10, labels used).
+2. ``vigia.learn.fit`` fits the hand model to those traces (prior strength 10, labels used);
+   ``--model-out`` writes the fitted model (the embedded ``robot-fitted`` is that file, which
+   the bench's ``vigia-fitted`` navigator runs on).
 3. Every scenario of the evaluation split runs under the hand model and under the fitted model
    with the same seeds (1000..1000+N-1): the same worlds, paired. The table gives per scenario
    the success rate (every task truly reached) and the mean time to goal where both succeeded;
@@ -56,6 +59,7 @@ def main() -> int:
     parser.add_argument("--doc", default="docs/learning.md", help="'' to write no doc")
     parser.add_argument("--traces", help="keep the tuning runs' traces in this folder (default: "
                         "a temporary one); traces already there are not run again")
+    parser.add_argument("--model-out", type=Path, help="write the fitted model here")
     args = parser.parse_args()
     names = scenario_names()
     tuning = [n for n in names if split_of(n) == "tuning"]
@@ -76,7 +80,10 @@ def main() -> int:
         contradicting = impossible_runs(hand, runs)  # the bench's truth against the structure
         runs = runs.without_labels(contradicting)
         result = fit(hand, runs)
-        text = fitted_text(result, f"{len(traces)} tuning runs")
+        text = fitted_text(result, f"{len(traces)} tuning runs (seeds 0..{args.seeds - 1}) by "
+                           "benchmarks/bench_learn_nav.py")
+        if args.model_out is not None:
+            args.model_out.write_text(text, encoding="utf-8")
         print(f"fitted from {runs.steps} steps ({runs.labeled} labeled) of {len(traces)} runs; "
               f"{len(result.numbers) - len(result.undetermined)} numbers fitted",
               file=sys.stderr)

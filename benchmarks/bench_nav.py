@@ -1,19 +1,19 @@
 """The navigation bench: every navigator on every scenario, the same seeds, the table in the docs.
 
-    .venv/bin/python benchmarks/bench_nav.py [--seeds 30] [--workers 2] [--split evaluation]
-        [--navigators vigia-MLS nav2 ...] [--results runs/bench-nav.jsonl] [--doc docs/bench.md]
-        [SCENARIO ...]
+    .venv/bin/python benchmarks/bench_nav.py [--seeds 30] [--from 0] [--workers 2]
+        [--split evaluation] [--navigators vigia-MLS nav2 ...] [--results runs/bench-nav.jsonl]
+        [--doc docs/bench.md] [SCENARIO ...]
 
-Each scenario runs with seeds 0..N-1 under each navigator (vigia.bench.report.NAVIGATORS) on
-``--workers`` joblib processes, a progress bar on stderr. The table (vigia.bench.report.table:
-success with a 95% Wilson interval, median time to goal, ``[expect]`` clauses, recoveries, false
-alarms on nominal runs, wins and losses per navigator pair with exact p) is printed and written
-into ``--doc`` between the ``bench:begin`` and ``bench:end`` markers. Every run's outcome is
-also written to ``--results`` (JSON lines) as it ends, the runs handed out seed by seed;
-``--merge FILE ...`` builds the table from such files (and this run's; ``--seeds 0`` runs
-nothing), so a table can be put together from runs made at different times or cut short.
-vigia-POLICY acts by alpha vectors solved once here (``--policy-seconds``) or read (``--policy``),
-the same for every worker.
+Each scenario runs with seeds K..N-1 (``--from K``, default 0) under each navigator
+(vigia.bench.report.NAVIGATORS) on ``--workers`` joblib processes, a progress bar on stderr. The
+table (vigia.bench.report.table: success with a 95% Wilson interval, median time to goal,
+``[expect]`` clauses, recoveries, false alarms on nominal runs, wins and losses per navigator pair
+with exact p) is printed and written into ``--doc`` between the ``bench:begin`` and ``bench:end``
+markers. Every run's outcome is also written to ``--results`` (JSON lines) as it ends, the runs
+handed out seed by seed; ``--merge FILE ...`` builds the table from such files (and this run's;
+``--seeds 0`` runs nothing), so a table can be put together from runs made at different times or
+cut short. vigia-POLICY acts by alpha vectors solved once here (``--policy-seconds``) or read
+(``--policy``), the same for every worker.
 """
 
 from __future__ import annotations
@@ -46,7 +46,9 @@ def _read(path: Path) -> list[Outcome]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=30, help="seeds 0..N-1 (default 30)")
+    parser.add_argument("--seeds", type=int, default=30, help="seeds up to N-1 (default 30)")
+    parser.add_argument("--from", dest="first", type=int, default=0, metavar="K",
+                        help="the first seed (default 0): runs to add to --merge files")
     parser.add_argument("--workers", type=int, default=2, help="joblib worker processes")
     parser.add_argument("--navigators", nargs="+", default=list(NAVIGATORS), metavar="NAV")
     parser.add_argument("--split", choices=SPLITS, help="only this split's scenarios")
@@ -62,10 +64,11 @@ def main() -> int:
     args = parser.parse_args()
     names = args.scenarios or scenario_names(args.split)
     alpha = None
-    if "vigia-POLICY" in args.navigators and args.seeds > 0:
+    if "vigia-POLICY" in args.navigators and args.seeds > args.first:
         alpha = _policy(args.policy, args.policy_seconds)
     wall = time.perf_counter()
-    bar = tqdm(total=len(names) * args.seeds * len(args.navigators), desc="bench runs",
+    seeds = range(args.first, args.seeds)
+    bar = tqdm(total=len(names) * len(seeds) * len(args.navigators), desc="bench runs",
                file=sys.stderr)
 
     def progress(done: int, total: int) -> None:
@@ -78,7 +81,7 @@ def main() -> int:
             results.write(json.dumps(dataclasses.asdict(outcome)) + "\n")
             results.flush()
 
-        outcomes = run_all(args.navigators, names, range(args.seeds), workers=args.workers,
+        outcomes = run_all(args.navigators, names, seeds, workers=args.workers,
                            alpha=alpha, progress=progress, sink=keep)
     bar.close()
     wall = time.perf_counter() - wall
@@ -89,9 +92,9 @@ def main() -> int:
     scenarios = {o.scenario: load_scenario(o.scenario) for o in every}
     text = table(every, {n: s.split for n, s in scenarios.items()},
                  {n: is_nominal(s) for n, s in scenarios.items()})
-    seeds = sorted({len({o.seed for o in every if o.scenario == s and o.navigator == n})
+    counts = sorted({len({o.seed for o in every if o.scenario == s and o.navigator == n})
                     for s in scenarios for n in {o.navigator for o in every}} - {0})
-    footer = (f"\n\nSeeds per scenario and navigator: {', '.join(map(str, seeds))}; "
+    footer = (f"\n\nSeeds per scenario and navigator: {', '.join(map(str, counts))}; "
               f"{len(every)} runs, {sum(o.cpu for o in every):.0f} s of CPU; this invocation "
               f"{len(outcomes)} runs in {wall:.0f} s wall clock on {args.workers} workers.")
     print(text + footer)

@@ -80,3 +80,13 @@ def test_bad_navigators_and_workers_are_refused() -> None:
         run_all(["nav3"], ["nominal"], range(1))
     with pytest.raises(ConfigError, match="--workers must be at least 1"):
         run_all(["nav2"], ["nominal"], range(1), workers=0)
+
+
+def test_vigia_fitted_runs_mls_on_the_fitted_model(tmp_path: Path) -> None:
+    (tmp_path / "strip.map").write_text(STRIP)
+    path = tmp_path / "clear.toml"
+    path.write_text('split = "tuning"\nfloor = "strip.map"\ncell = 1.0\nstart = "a"\n'
+                    'goals = ["b"]\ntime_limit = 30\n')
+    [outcome] = run_all(["vigia-fitted"], [str(path)], range(1))
+    assert outcome.navigator == "vigia-fitted"
+    assert outcome.reached and not outcome.recoveries and outcome.as_expected

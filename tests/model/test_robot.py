@@ -138,3 +138,26 @@ def test_load_model_routes_the_embedded_file_by_content(tmp_path):
     assert model.source == str(path)
     assert model.states == robot_model().states
     assert load_model("robot") is robot_model() and load_model() is robot_model()
+
+
+def test_the_fitted_robot_model_keeps_the_papers_structure_with_other_numbers():
+    """``robot-fitted`` (the bench robot's tuning runs, fitted by vigia learn) changes numbers,
+    never the structure: the same components, actions, rules and rewards."""
+    hand, fitted = robot_factored(), robot_factored("robot-fitted")
+    assert fitted.source == "robot-fitted.pomdp"
+    assert (fitted.components, fitted.observation_components, fitted.actions, fitted.observable,
+            fitted.discount, fitted.rewards) == (hand.components, hand.observation_components,
+                                                 hand.actions, hand.observable, hand.discount,
+                                                 hand.rewards)
+    shape = [(r.component, r.actions, r.given, np.shape(r.table)) for r in hand.transitions]
+    assert [(r.component, r.actions, r.given, np.shape(r.table))
+            for r in fitted.transitions] == shape
+    assert [(r.component, r.actions, r.given) for r in fitted.observations] == [
+        (r.component, r.actions, r.given) for r in hand.observations]
+    changed = [r.component for r, h in zip(fitted.transitions, hand.transitions, strict=True)
+               if not np.allclose(r.table, h.table)]
+    assert {"NNP", "LST", "NNA"} <= set(changed)
+    model = load_model("robot-fitted")
+    assert (model.num_states, model.num_actions, model.num_observations) == (128, 7, 128)
+    assert consistency_problems(model) == []
+    assert "fitted by vigia learn" in robot_text("robot-fitted.pomdp").splitlines()[1]

@@ -29,8 +29,9 @@ from vigia.extras import require
 from vigia.formats.embedded import robot_model
 from vigia.solvers.mdp import value_iteration
 
-#: The navigators, in the table's order: vigia with each decisor; the baselines.
-VIGIA = ("vigia-MLS", "vigia-QMDP", "vigia-POLICY")
+#: The navigators, in the table's order: vigia with each decisor, vigia (MLS) on the model
+#: fitted to the bench robot's tuning runs (the embedded ``robot-fitted``); the baselines.
+VIGIA = ("vigia-MLS", "vigia-QMDP", "vigia-POLICY", "vigia-fitted")
 BASELINES = ("nav2", "nav2+", "round-robin")
 NAVIGATORS = (*VIGIA, *BASELINES)
 #: Two times to goal closer than this (s) are a tie in the sign test.
@@ -79,13 +80,13 @@ def exact_p(wins: int, losses: int) -> float:
 
 
 @cache
-def _model():  # type: ignore[no-untyped-def]
-    return robot_model()
+def _model(name: str = "robot"):  # type: ignore[no-untyped-def]
+    return robot_model(name)
 
 
 @cache
-def _mdp():  # type: ignore[no-untyped-def]
-    return value_iteration(_model())
+def _mdp(name: str = "robot"):  # type: ignore[no-untyped-def]
+    return value_iteration(_model(name))
 
 
 def run_one(navigator: str, scenario: str, seed: int, alpha: object = None) -> Outcome:
@@ -99,8 +100,10 @@ def run_one(navigator: str, scenario: str, seed: int, alpha: object = None) -> O
         run = run_scenario(loaded, _model(), seed=seed, navigator=navigator)
     else:
         name = navigator.removeprefix("vigia-")
-        decisor = make_decisor(name, _model(), mdp=_mdp(), alpha=alpha)  # type: ignore[arg-type]
-        run = run_scenario(loaded, _model(), seed=seed, decisor=decisor)
+        model, name = ("robot-fitted", "MLS") if name == "fitted" else ("robot", name)
+        decisor = make_decisor(name, _model(model), mdp=_mdp(model),
+                               alpha=alpha)  # type: ignore[arg-type]
+        run = run_scenario(loaded, _model(model), seed=seed, decisor=decisor)
     recoveries, ending, world = tuple(run.recoveries), run.ending, run.world
     tasks = tuple(r.ended for r in world.nav.results)
     held = loaded.expect.check(world.ending, tasks, recoveries)

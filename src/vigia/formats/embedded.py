@@ -12,18 +12,24 @@ from vigia.formats.factored import parse_factored
 from vigia.model.factored import FactoredModel
 from vigia.model.generated import generated_text
 from vigia.model.pomdp import POMDP
-from vigia.model.robot import ROBOT_SOURCE, robot_text
+from vigia.model.robot import FITTED_SOURCE, ROBOT_SOURCE, robot_text
+
+#: The embedded models by the name ``load_model`` knows them by: the paper's, and the same
+#: structure with the numbers fitted to the bench robot's tuning runs.
+EMBEDDED = {"robot": ROBOT_SOURCE, "robot-fitted": FITTED_SOURCE}
 
 
 @cache
-def robot_factored() -> FactoredModel:
-    """The paper's model as a :class:`FactoredModel` (parsed once)."""
-    return parse_factored(robot_text(), source=ROBOT_SOURCE)
+def robot_factored(name: str = "robot") -> FactoredModel:
+    """The embedded model ``name`` (the paper's by default) as a :class:`FactoredModel`,
+    parsed once."""
+    return parse_factored(robot_text(EMBEDDED[name]), source=EMBEDDED[name])
 
 
-def robot_model() -> POMDP:
-    """The paper's model compiled to the flat POMDP (cached): 128 states, 7 actions, 64 obs."""
-    return robot_factored().compile()
+def robot_model(name: str = "robot") -> POMDP:
+    """The embedded model ``name`` (the paper's by default) compiled to the flat POMDP (cached):
+    128 states, 7 actions, 64 observations."""
+    return robot_factored(name).compile()
 
 
 @cache

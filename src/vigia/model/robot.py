@@ -12,11 +12,14 @@ from typing import Any
 
 #: The embedded file, as ``load_model`` and ``vigia model show`` name it.
 ROBOT_SOURCE = "robot.pomdp"
+#: The same structure with the numbers ``vigia learn`` fitted to the bench robot's tuning runs
+#: (written by ``benchmarks/bench_learn_nav.py --model-out``; docs/learning.md).
+FITTED_SOURCE = "robot-fitted.pomdp"
 
 
-def robot_text() -> str:
-    """The text of the embedded factored file."""
-    return files("vigia.data").joinpath(ROBOT_SOURCE).read_text(encoding="utf-8")
+def robot_text(source: str = ROBOT_SOURCE) -> str:
+    """The text of an embedded factored file (the paper's model by default)."""
+    return files("vigia.data").joinpath(source).read_text(encoding="utf-8")
 
 
 def __getattr__(name: str) -> Any:
