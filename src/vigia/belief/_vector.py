@@ -88,8 +88,20 @@ def _permute(builder, x, xor):
     return builder.shuffle_vector(x, x, mask)
 
 
+#: Coefficient vectors a xor pass keeps in registers across its blocks (more: loaded per block).
+HOISTED = 16
+
+
 def _xor_pass(builder, dst, d, src, s, floats, table, S, k, inner):
     registers = max(1, k * inner // LANES)
+
+    def coefficient(t, r):
+        return _load(builder, floats, builder.add(table, _c((t * registers + r) * LANES)))
+
+    # The same coefficients serve every block: loaded once (LLVM cannot hoist them out of the
+    # loop itself, not knowing that the stores into dst leave the table alone).
+    hoisted = ({(t, r): coefficient(t, r) for t in range(k) for r in range(registers)}
+               if k * registers <= HOISTED else None)
     with cgutils.for_range(builder, builder.udiv(S, _c(LANES * registers))) as loop:
         offset = builder.mul(loop.index, _c(LANES * registers))
         at, to = builder.add(s, offset), builder.add(d, offset)
@@ -100,7 +112,7 @@ def _xor_pass(builder, dst, d, src, s, floats, table, S, k, inner):
             for t in range(k):
                 shift = t * inner
                 term = _permute(builder, x[r ^ shift // LANES], shift % LANES)
-                c = _load(builder, floats, builder.add(table, _c((t * registers + r) * LANES)))
+                c = coefficient(t, r) if hoisted is None else hoisted[t, r]
                 acc = builder.fmul(c, term) if acc is None else _fma(builder, c, term, acc)
             y.append(acc)
         for r in range(registers):
@@ -174,35 +186,47 @@ def _min(builder, a, b):
     return builder.select(builder.fcmp_ordered("<", a, b), a, b)
 
 
+#: Running vectors per fold in :func:`_reduce`: a quarter of the chain of dependent operations.
+WAYS = 2
+
+
 def _reduce(builder, registers, step, folds):
     """Runs ``step(offset)`` for every register (``offset`` = 8 r) and folds each of the
-    vectors it returns with its ``(combine, start)`` of ``folds``: two running vectors per
-    fold, even and odd registers (half the chain of dependent operations), combined at the
-    end. Returns the folded vectors."""
+    vectors it returns with its ``(combine, start)`` of ``folds``: :data:`WAYS` running vectors
+    per fold (register ``r`` into ``r % WAYS``; those past the last whole group into the
+    first), combined at the end. Returns the folded vectors."""
     slots = [[cgutils.alloca_once_value(builder, ir.Constant(_VEC, [start] * LANES))
-              for _ in range(2)] for _, start in folds]
-    pairs = builder.udiv(registers, _c(2))
+              for _ in range(WAYS)] for _, start in folds]
+    groups = builder.udiv(registers, _c(WAYS))
 
-    def fold(values, half):
+    def fold(values, way):
         for (combine, _), slot, v in zip(folds, slots, values, strict=True):
-            builder.store(combine(builder.load(slot[half]), v), slot[half])
+            builder.store(combine(builder.load(slot[way]), v), slot[way])
 
-    with cgutils.for_range(builder, pairs) as loop:
-        at = builder.mul(loop.index, _c(2 * LANES))
-        fold(step(at), 0)
-        fold(step(builder.add(at, _c(LANES))), 1)
-    odd = builder.icmp_unsigned("!=", builder.urem(registers, _c(2)), _c(0))
-    with builder.if_then(odd):
-        fold(step(builder.mul(pairs, _c(2 * LANES))), 0)
-    return [combine(builder.load(slot[0]), builder.load(slot[1]))
-            for (combine, _), slot in zip(folds, slots, strict=True)]
+    with cgutils.for_range(builder, groups) as loop:
+        at = builder.mul(loop.index, _c(WAYS * LANES))
+        for way in range(WAYS):
+            fold(step(builder.add(at, _c(way * LANES))), way)
+    with cgutils.for_range(builder, registers, start=builder.mul(groups, _c(WAYS))) as loop:
+        fold(step(builder.mul(loop.index, _c(LANES))), 0)
+    out = []
+    for (combine, _), slot in zip(folds, slots, strict=True):
+        v = [builder.load(x) for x in slot]
+        while len(v) > 1:
+            v = [combine(v[i], v[i + 1]) for i in range(0, len(v), 2)]
+        out.append(v[0])
+    return out
+
+
+def _fold(builder, v, combine):
+    """``combine`` over the lanes of ``v`` as a tree (three dependent steps, not seven)."""
+    for xor in (4, 2, 1):
+        v = combine(v, _permute(builder, v, xor))
+    return builder.extract_element(v, ir.Constant(_I32, 0))
 
 
 def _sum(builder, v):
-    total = builder.extract_element(v, ir.Constant(_I32, 0))
-    for w in range(1, LANES):
-        total = builder.fadd(total, builder.extract_element(v, ir.Constant(_I32, w)))
-    return total
+    return _fold(builder, v, builder.fadd)
 
 
 def _observe(builder, out, o, src, s, floats, column, S):
@@ -232,18 +256,23 @@ def _observe(builder, out, o, src, s, floats, column, S):
 def vector_update(typingctx, src, at, a, z, ints, floats, work, out, o):
     """Eq. 6 for the belief ``src[at:at + S]`` under action ``a`` and observation ``z``
     (``uint64``, in range) into ``out[o:o + S]``, with the table ``(ints, floats)`` of
-    :func:`vigia.belief.kernel.pack_vector` and ``work`` (``2 S`` numbers; None: on the stack,
-    for ``S`` up to :data:`STACK_STATES`) as scratch: the action's passes one after the other,
-    the observation's column, the normalization. Returns the observation's probability (not
-    positive, or not finite: ``out`` holds the unnormalized product)."""
+    :func:`vigia.belief.kernel.pack_vector` and ``work`` (``2 S + 8`` numbers; None: on the
+    stack, for ``S`` up to :data:`STACK_STATES`) as scratch: the action's passes one after the
+    other, the observation's column, the normalization. Returns the observation's probability
+    (not positive, or not finite: ``out`` holds the unnormalized product)."""
     sig = types.float64(src, at, a, z, ints, floats, work, out, o)
     on_stack = isinstance(work, types.NoneType)
 
     def codegen(context, builder, sig, args):
         src_p, ints_p, floats_p, out_p = (
             _data(context, builder, sig.args[i], args[i]) for i in (0, 4, 5, 7))
-        work_p = (cgutils.alloca_once(builder, _F64, size=_c(2 * STACK_STATES)) if on_stack
-                  else _data(context, builder, sig.args[6], args[6]))
+        if on_stack:
+            work_p = cgutils.alloca_once(builder, _F64, size=_c(2 * STACK_STATES))
+            work_p.align = 64
+        else:  # rounded up to a cache line: the passes' loads and stores each touch one
+            given = builder.ptrtoint(_data(context, builder, sig.args[6], args[6]), _I64)
+            work_p = builder.inttoptr(builder.and_(builder.add(given, _c(63)), _c(-64)),
+                                      _F64.as_pointer())
         at, a, z, o = args[1], args[2], args[3], args[8]
         A, Z, S = (builder.load(builder.gep(ints_p, [_c(i)])) for i in range(3))
         first = builder.load(builder.gep(ints_p, [builder.add(a, _c(3))]))
@@ -284,10 +313,7 @@ def vector_check(typingctx, src, s, S, tolerance):
         acc, m = _reduce(builder, builder.udiv(S, _c(LANES)), step,
                          [(builder.fadd, 0.0), (partial(_min, builder), 0.0)])
         total = _sum(builder, acc)
-        least = builder.extract_element(m, ir.Constant(_I32, 0))
-        for w in range(1, LANES):
-            x = builder.extract_element(m, ir.Constant(_I32, w))
-            least = builder.select(builder.fcmp_ordered("<", x, least), x, least)
+        least = _fold(builder, m, partial(_min, builder))
         near = builder.fcmp_ordered("<=", builder.call(
             builder.module.globals.get("llvm.fabs.f64") or ir.Function(
                 builder.module, ir.FunctionType(_F64, [_F64]), "llvm.fabs.f64"),

@@ -405,7 +405,7 @@ def slp_vectorized() -> Iterator[None]:
         numba.core.config.SLP_VECTORIZE = before
 
 
-_T, _3, _4 = np.uint64(TILE), np.uint64(3), np.uint64(4)
+_T, _3, _4, _8 = np.uint64(TILE), np.uint64(3), np.uint64(4), np.uint64(8)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -725,8 +725,8 @@ def vector_one(belief, a, z, ints, floats, out):  # pragma: no cover (compiled)
         return -2.0
     if S <= STACK_STATES:  # no allocation: a tenth of the update's time on the robot model
         return vector_update(belief, _0, np.uint64(a), np.uint64(z), ints, floats, None, out, _0)
-    return vector_update(belief, _0, np.uint64(a), np.uint64(z), ints, floats, np.empty(2 * S),
-                         out, _0)
+    return vector_update(belief, _0, np.uint64(a), np.uint64(z), ints, floats,
+                         np.empty(2 * S + _8), out, _0)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -736,7 +736,7 @@ def _vector_rows(flat_in, actions, observations, ints, floats, flat_out, status,
     ``status[i]``: 0 done, 1 the observation failed (impossible or not finite), 2 the belief
     is no distribution, 4 its action or observation is out of range."""
     A, Z, S = ints[_0], ints[_1], ints[_2]
-    work = np.empty(2 * S)
+    work = np.empty(2 * S + _8)
     for i in range(first, end):
         a, z = actions[i], observations[i]
         if a < 0 or a >= A or z < 0 or z >= Z:
