@@ -52,7 +52,11 @@ def _c(value: int) -> ir.Constant:
     return ir.Constant(_I64, value)
 
 
-def _data(context, builder, array_type, value):
+def _data(context, builder, array_type, value, element=_F64):
+    """The data pointer of an array argument, or an address passed as an integer (pointing
+    to ``element`` numbers: a table its owner keeps alive)."""
+    if isinstance(array_type, types.Integer):
+        return builder.inttoptr(value, element.as_pointer())
     return context.make_array(array_type)(context, builder, value).data
 
 
@@ -256,16 +260,18 @@ def _observe(builder, out, o, src, s, floats, column, S):
 def vector_update(typingctx, src, at, a, z, ints, floats, work, out, o):
     """Eq. 6 for the belief ``src[at:at + S]`` under action ``a`` and observation ``z``
     (``uint64``, in range) into ``out[o:o + S]``, with the table ``(ints, floats)`` of
-    :func:`vigia.belief.kernel.pack_vector` and ``work`` (``2 S + 8`` numbers; None: on the
-    stack, for ``S`` up to :data:`STACK_STATES`) as scratch: the action's passes one after the
-    other, the observation's column, the normalization. Returns the observation's probability
-    (not positive, or not finite: ``out`` holds the unnormalized product)."""
+    :func:`vigia.belief.kernel.pack_vector` (arrays, or their addresses) and ``work`` (``2 S +
+    8`` numbers; None: on the stack, for ``S`` up to :data:`STACK_STATES`) as scratch: the
+    action's passes one after the other, the observation's column, the normalization. Returns
+    the observation's probability (not positive, or not finite: ``out`` holds the unnormalized
+    product)."""
     sig = types.float64(src, at, a, z, ints, floats, work, out, o)
     on_stack = isinstance(work, types.NoneType)
 
     def codegen(context, builder, sig, args):
-        src_p, ints_p, floats_p, out_p = (
-            _data(context, builder, sig.args[i], args[i]) for i in (0, 4, 5, 7))
+        src_p, floats_p, out_p = (
+            _data(context, builder, sig.args[i], args[i]) for i in (0, 5, 7))
+        ints_p = _data(context, builder, sig.args[4], args[4], _I64)
         if on_stack:
             work_p = cgutils.alloca_once(builder, _F64, size=_c(2 * STACK_STATES))
             work_p.align = 64
@@ -319,5 +325,17 @@ def vector_check(typingctx, src, s, S, tolerance):
                 builder.module, ir.FunctionType(_F64, [_F64]), "llvm.fabs.f64"),
             [builder.fsub(total, ir.Constant(_F64, 1.0))]), tolerance)
         return builder.and_(near, builder.fcmp_ordered(">=", least, ir.Constant(_F64, 0.0)))
+
+    return sig, codegen
+
+
+@intrinsic
+def peek(typingctx, address, index):
+    """``ints[index]`` of the table of ``uint64`` at ``address`` (its owner keeps it alive)."""
+    sig = types.uint64(address, index)
+
+    def codegen(context, builder, sig, args):
+        at = builder.inttoptr(args[0], _I64.as_pointer())
+        return builder.load(builder.gep(at, [args[1]]))
 
     return sig, codegen

@@ -180,8 +180,8 @@ class BeliefUpdater:
             with slp_vectorized():  # compiled (or read from the cache) with SLP on, once
                 single = entry_point(update_one, np.full(S, 1.0 / S), 0, 0, *tables,
                                      np.empty(S))
-        else:
-            tables = self._vector
+        else:  # the tables by their addresses (self._vector keeps them)
+            tables = tuple(int(t.ctypes.data) for t in self._vector)
             single = entry_point(vector_one, np.full(S, 1.0 / S), 0, 0, *tables, np.empty(S))
         #: The single update's compiled call and its tables (see :meth:`update`).
         self._single, (self._single_ints, self._single_floats) = single, tables

@@ -43,6 +43,7 @@ from vigia.belief._vector import (
     MIX_SIZES,
     STACK_STATES,
     XOR_SHAPES,
+    peek,
     vector_check,
     vector_update,
 )
@@ -714,10 +715,12 @@ def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: 
 
 @numba.njit(cache=True, nogil=True)
 def vector_one(belief, a, z, ints, floats, out):  # pragma: no cover (compiled)
-    """Eq. 6 for one belief into ``out`` with the vector kernel's table: the observation's
+    """Eq. 6 for one belief into ``out`` with the vector kernel's table, ``ints`` and
+    ``floats`` given by their addresses (``array.ctypes.data``; the caller keeps the arrays
+    alive: an address passes in a tenth of the time an array takes): the observation's
     probability (0 or not finite where the update failed), or -2 for an index out of range,
     an array of the wrong shape or strides, or a belief that is no distribution."""
-    A, Z, S = ints[_0], ints[_1], ints[_2]
+    A, Z, S = peek(ints, _0), peek(ints, _1), peek(ints, _2)
     if (a < 0 or a >= A or z < 0 or z >= Z or belief.shape[0] != S or out.shape[0] != S
             or belief.strides[0] != 8 or out.strides[0] != 8):
         return -2.0
