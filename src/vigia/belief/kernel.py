@@ -198,6 +198,13 @@ def tile_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pass
     return passes
 
 
+def _flat(plans: list[list[Pass]] | list[list[Pass] | None]) -> tuple[list[Pass], np.ndarray]:
+    """Every action's passes in one list (None: none), and the ``A + 1`` offsets where each
+    action's begin."""
+    passes = [p for ps in plans for p in (ps or [])]
+    return passes, np.cumsum([0] + [len(ps or []) for ps in plans])
+
+
 def pack(plans: list[list[Pass] | None], columns: np.ndarray, num_observations: int
          ) -> tuple[np.ndarray, np.ndarray]:
     """The plans of every action and the observation columns as ``(ints, floats)``.
@@ -207,10 +214,8 @@ def pack(plans: list[list[Pass] | None], columns: np.ndarray, num_observations: 
     ``floats``: the columns ``(A * Z, S)``, then the entries' values ``f[l, j]`` (LAST passes:
     the dense factor row by row, so ``first..end`` are ``k * k`` values and no ``l, j``).
     """
-    A = len(plans)
-    S = columns.shape[1]
-    passes = [p for ps in plans for p in (ps or [])]
-    offsets = np.cumsum([0] + [len(ps or []) for ps in plans])
+    A, S = len(plans), columns.shape[1]
+    passes, offsets = _flat(plans)
     rows, lj, values = [], [], [columns.ravel()]
     value_at = columns.size
     lj_at = HEADER + A + 1 + PASS_FIELDS * len(passes)
@@ -683,8 +688,7 @@ def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: 
     block-sparse pass's eight values per entry (row ``l``, register ``b``: ``M[l, 8b:8b + 8]``).
     """
     A, S = len(plans), columns.shape[1]
-    passes = [p for ps in plans for p in ps]
-    offsets = np.cumsum([0] + [len(ps) for ps in plans])
+    passes, offsets = _flat(plans)
     rows, extra, values = [], [], [columns.ravel()]
     value_at = columns.size
     extra_at = HEADER + A + 1 + VECTOR_FIELDS * len(passes)
