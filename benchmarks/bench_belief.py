@@ -52,8 +52,10 @@ BATCH = 4096
 SINGLE_GOAL_US = 2.0
 BATCH_GOAL = 10_000_000
 BEGIN, END = "<!-- bench_belief: begin -->", "<!-- bench_belief: end -->"
-#: Seconds between two functions' turns (see :func:`interleaved`).
-PAUSE = 0.02
+#: Seconds after a function's turn (see :func:`interleaved`), and after one that calls BLAS:
+#: OpenBLAS's threads keep spinning for a while after a call (about 0.1 s here: the FP batch
+#: after the KroneckerBlas one ran at half speed with a pause of 0.02 s).
+PAUSE, BLAS_PAUSE = 0.02, 0.25
 #: Multiply-adds per round of the ceiling loop (16 independent chains of 4 doubles).
 CEILING_WIDTH = 64
 
@@ -213,18 +215,19 @@ def per_call(fn: Callable[[], object], number: int, repeat: int, cpu: list[float
     return found
 
 
-def interleaved(fns: dict[str, tuple[Callable[[], object], int]], repeat: int
+def interleaved(fns: dict[str, tuple[Callable[[], object], int]], repeat: int,
+                blas: frozenset[str] = frozenset()
                 ) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
     """Wall and CPU seconds per call of each ``(fn, number)``, the functions taking turns, so
-    that a load that comes and goes weighs on all of them alike; a pause before each, so that
-    the threads the one before left spinning (OpenBLAS's after the BLAS baselines) have gone
-    to sleep and take nothing from it."""
+    that a load that comes and goes weighs on all of them alike; a pause after each (longer
+    after those named in ``blas``), so that the threads it left spinning have gone to sleep
+    and take nothing from the next."""
     found: dict[str, list[float]] = {name: [] for name in fns}
     cpu: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeat):
         for name, (fn, number) in fns.items():
-            time.sleep(PAUSE)
             found[name] += per_call(fn, number, 1, cpu[name])
+            time.sleep(BLAS_PAUSE if name in blas else PAUSE)
     return found, cpu
 
 
@@ -331,7 +334,8 @@ def main() -> None:
                 10)
     per = {name: 1 if "single" in name else 256 if name == "numpy loop" else BATCH
            for name in fns}
-    times, cpu = interleaved(fns, repeat=args.repeat)
+    times, cpu = interleaved(fns, repeat=args.repeat, blas=frozenset(
+        name for name in fns if name.split()[0] in ("numpy", "passes", "old")))
     ceiling = {(n, wide): fma_ceiling(n, wide) for wide in (False, True) for n in (1, 2)}
     load_after = os.getloadavg()[0]
     median = {k: statistics.median(v) / per[k] for k, v in times.items()}

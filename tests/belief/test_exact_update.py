@@ -313,8 +313,11 @@ def _vector_model() -> POMDP:
         return out
 
     S, Z = 96, 5
-    T = (kron(f(2), f(3), f(8), f(2)), kron(f(4), f(3), f(8)), kron(f(32), f(3)),
-         rng.dirichlet(np.ones(S), size=S), np.eye(S))
+    sparse = np.zeros((S, S))  # no factors, 3 non-zeros a row
+    for row in sparse:
+        row[rng.choice(S, 3, replace=False)] = rng.dirichlet(np.ones(3))
+    T = (kron(f(2), f(3), f(8), f(2)), kron(f(4), f(3), f(8)), kron(f(32), f(3)), sparse,
+         np.eye(S))
     O = tuple(rng.dirichlet(np.ones(Z), size=S) for _ in T)
     return POMDP(tuple(f"s{i}" for i in range(S)), tuple(f"a{i}" for i in range(len(T))),
                  tuple(f"z{i}" for i in range(Z)), 0.9, np.full(S, 1.0 / S), T, O,
@@ -352,6 +355,16 @@ def test_the_vector_kernel_takes_every_kind_of_pass_as_plain_numpy_eq6():
         np.testing.assert_allclose(updater.update(beliefs[i], int(actions[i]),
                                                   int(observations[i])), expected[i],
                                    rtol=1e-12, atol=1e-300)
+
+
+def test_a_dense_transition_without_factors_keeps_the_blas_kernels():
+    """Where one action's transition is dense and does not factor, BLAS products beat the
+    vector kernel's per-belief block-sparse pass: the model runs on the kernels before it."""
+    model = random_model(24, S=16)
+    updater = BeliefUpdater(model)
+    assert updater.vector_plans is None and updater._vector is None
+    b = np.full(16, 1.0 / 16)
+    np.testing.assert_allclose(updater.update(b, 0, 1), eq6(model, b, 0, 1), rtol=1e-12)
 
 
 def test_the_single_updates_fast_path_refuses_what_it_cannot_take():

@@ -160,10 +160,12 @@ class BeliefUpdater:
         self._ints, self._floats = pack(self.plans, columns, self.num_observations)
         self._tiles = None if None in self.tile_plans else pack(
             self.tile_plans, columns, self.num_observations)
-        #: Per action, the vector kernel's passes (dense models of a multiple of 8 states):
-        #: single updates and batches use it where there is one.
-        self.vector_plans = None if self._sparse or self.num_states % VECTOR_LANES else [
+        #: Per action, the vector kernel's passes (dense models of a multiple of 8 states
+        #: whose transitions factor or are sparse): single updates and batches use it where
+        #: there are.
+        vector = None if self._sparse or self.num_states % VECTOR_LANES else [
             vector_plan(model.dense_T(a), chain) for a, chain in enumerate(chains)]
+        self.vector_plans = None if vector is None or None in vector else vector
         self._packed_vector = None if self.vector_plans is None else pack_vector(
             self.vector_plans, columns, self.num_observations)
         self._scratch = np.empty(0)

@@ -629,6 +629,9 @@ def tile_batch(actions, observations, A, Z):  # pragma: no cover (compiled)
 
 #: Numbers per register of the vector kernel: it runs models of a multiple of this many states.
 VECTOR_LANES = 8
+#: Models up to this many states may take a factor of a shape without code as a block-sparse
+#: pass of the whole matrix (built dense first: ``S * S`` numbers).
+VECTOR_EXPAND_STATES = 1024
 #: Fields per pass in the vector kernel's table: key, inner or sparse starts, table offset.
 VECTOR_FIELDS = 3
 
@@ -644,14 +647,19 @@ def entry_point(dispatcher: numba.core.registry.CPUDispatcher, *args: object
     return dispatcher.overloads[tuple(numba.typeof(a) for a in args)].entry_point
 
 
-def vector_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pass]:
+def vector_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pass] | None:
     """The passes of the vector kernel for ``b T``: every Kronecker factor of ``T`` that is
     no identity its own pass, an :data:`AXIS` pass where :mod:`vigia.belief._vector` has code
     for its shape, else a :data:`SPARSE` pass of the whole ``S x S`` matrix it is (``T``
-    itself where it has no factors). ``chain`` as for :func:`plan`."""
+    itself where it has no factors). None where that would be slower than the BLAS products
+    of the kernels before: a transition without factors that is dense (more than
+    :data:`SPARSE_PASS_DENSITY` non-zeros), or a factor to expand past
+    :data:`VECTOR_EXPAND_STATES` states. ``chain`` as for :func:`plan`."""
     S = len(T)
     chain = kronecker_chain(T) if chain is None else chain
     if len(chain) == 1:
+        if np.count_nonzero(T) > SPARSE_PASS_DENSITY * S * S:
+            return None
         return [Pass(1, np.asarray(T), 1, SPARSE)]
     passes, outer = [], 1
     for f in chain:
@@ -660,6 +668,8 @@ def vector_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pa
         if not np.array_equal(f, np.eye(k)):
             if (k, inner) in XOR_SHAPES or (inner % VECTOR_LANES == 0 and k in MIX_SIZES):
                 passes.append(Pass(outer, f, inner, AXIS))
+            elif S > VECTOR_EXPAND_STATES:
+                return None
             else:
                 passes.append(Pass(1, np.kron(np.kron(np.eye(outer), f), np.eye(inner)), 1,
                                    SPARSE))
