@@ -28,20 +28,10 @@ from pathlib import Path
 from doctable import write_between
 from tqdm import tqdm
 
-from vigia.bench.report import NAVIGATORS, Outcome, is_nominal, run_all, table
+from vigia.bench.report import NAVIGATORS, Outcome, is_nominal, read_outcomes, run_all, table
 from vigia.bench.scenario import SPLITS, load_scenario, scenario_names
 
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
-
-
-def _read(path: Path) -> list[Outcome]:
-    out = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        row = json.loads(line)
-        out.append(Outcome(**{**row, "tasks": tuple(row["tasks"]),
-                              "recoveries": tuple(row["recoveries"]),
-                              "expect": tuple((c, h) for c, h in row["expect"])}))
-    return out
 
 
 def main() -> int:
@@ -86,7 +76,7 @@ def main() -> int:
     bar.close()
     wall = time.perf_counter() - wall
     merged = {(o.navigator, o.scenario, o.seed): o
-              for path in args.merge for o in _read(path)}
+              for path in args.merge for o in read_outcomes(path)}
     merged.update({(o.navigator, o.scenario, o.seed): o for o in outcomes})
     every = list(merged.values())
     scenarios = {o.scenario: load_scenario(o.scenario) for o in every}
@@ -95,8 +85,9 @@ def main() -> int:
     counts = sorted({len({o.seed for o in every if o.scenario == s and o.navigator == n})
                     for s in scenarios for n in {o.navigator for o in every}} - {0})
     footer = (f"\n\nSeeds per scenario and navigator: {', '.join(map(str, counts))}; "
-              f"{len(every)} runs, {sum(o.cpu for o in every):.0f} s of CPU; this invocation "
-              f"{len(outcomes)} runs in {wall:.0f} s wall clock on {args.workers} workers.")
+              f"{len(every)} runs, {sum(o.cpu for o in every):.0f} s of CPU"
+              + (f"; this invocation {len(outcomes)} runs in {wall:.0f} s wall clock on "
+                 f"{args.workers} workers." if outcomes else "."))
     print(text + footer)
     if not args.no_doc and args.doc.is_file():
         write_between(args.doc, BEGIN, END, text + footer)

@@ -61,3 +61,17 @@ def test_the_scenario_table_names_every_scenario_with_its_split() -> None:
                       re.M)
     listed = {name: split for names, split in rows for name in re.findall(r"`([^`]+)`", names)}
     assert listed == {name: load_scenario(name).split for name in scenario_names()}
+
+
+def test_the_results_table_is_the_one_its_runs_give() -> None:
+    """The table between the bench markers is what ``bench_nav.py --merge`` writes from the runs
+    kept beside the page (docs/data/bench-nav.jsonl): no number in it was edited by hand."""
+    from vigia.bench.report import is_nominal, read_outcomes, table
+
+    runs = read_outcomes(DOC.parent / "data" / "bench-nav.jsonl")
+    scenarios = {o.scenario: load_scenario(o.scenario) for o in runs}
+    text = table(runs, {n: s.split for n, s in scenarios.items()},
+                 {n: is_nominal(s) for n, s in scenarios.items()})
+    shown = DOC.read_text().split("<!-- bench:begin -->\n")[1].split("<!-- bench:end -->")[0]
+    assert shown.startswith(text + "\n\nSeeds per scenario and navigator: 3, 5, 30; 2130 runs")
+    assert len({o.seed for o in runs if o.navigator == "nav2" and o.scenario == "nominal"}) == 30

@@ -12,6 +12,7 @@ the results are sorted before anything is counted, so any number of workers give
 
 from __future__ import annotations
 
+import json
 import math
 import statistics
 import time
@@ -20,6 +21,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import cache
 from itertools import combinations
+from pathlib import Path
 
 from vigia.bench.runner import run_scenario
 from vigia.bench.scenario import Scenario, load_scenario
@@ -109,6 +111,17 @@ def run_one(navigator: str, scenario: str, seed: int, alpha: object = None) -> O
     held = loaded.expect.check(world.ending, tasks, recoveries)
     return Outcome(navigator, loaded.name, seed, world.reached_all, round(world.time, 3), ending,
                    tasks, recoveries, tuple(held.items()), time.process_time() - began)
+
+
+def read_outcomes(path: Path) -> list[Outcome]:
+    """The outcomes of a ``--results`` file of ``benchmarks/bench_nav.py`` (JSON lines)."""
+    out = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        row = json.loads(line)
+        out.append(Outcome(**{**row, "tasks": tuple(row["tasks"]),
+                              "recoveries": tuple(row["recoveries"]),
+                              "expect": tuple((c, h) for c, h in row["expect"])}))
+    return out
 
 
 def run_all(navigators: Sequence[str], scenarios: Sequence[str], seeds: Iterable[int], *,
@@ -219,7 +232,8 @@ def table(outcomes: Sequence[Outcome], splits: dict[str, str],
             continue
         mine = [o for o in outcomes if splits[o.scenario] == split]
         lines += [_pair_row(split, a, b, mine) for a, b in combinations(navigators, 2)]
-    focus = [("vigia-MLS", b) for b in BASELINES if "vigia-MLS" in navigators and b in navigators]
+    focus = [(a, b) for a in ("vigia-MLS", "vigia-fitted") for b in BASELINES
+             if a in navigators and b in navigators]
     if focus:
         lines += ["", "| scenario | A | B | success: A wins | A loses | McNemar p | time to goal: "
                   "A faster | A slower | sign test p |", "|---|---|---|---|---|---|---|---|---|"]
