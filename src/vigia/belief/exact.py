@@ -160,10 +160,12 @@ class BeliefUpdater:
         self._ints, self._floats = pack(self.plans, columns, self.num_observations)
         self._tiles = None if None in self.tile_plans else pack(
             self.tile_plans, columns, self.num_observations)
-        #: Per action, the vector kernel's passes (dense models of a multiple of 8 states):
-        #: single updates and batches use it where there is one.
-        self.vector_plans = None if self._sparse or self.num_states % VECTOR_LANES else [
+        #: Per action, the vector kernel's passes (dense models of a multiple of 8 states
+        #: whose transitions factor or are sparse): single updates and batches use it where
+        #: there are.
+        vector = None if self._sparse or self.num_states % VECTOR_LANES else [
             vector_plan(model.dense_T(a), chain) for a, chain in enumerate(chains)]
+        self.vector_plans = None if vector is None or None in vector else vector
         self._packed_vector = None if self.vector_plans is None else pack_vector(
             self.vector_plans, columns, self.num_observations)
         self._scratch = np.empty(0)
@@ -180,8 +182,8 @@ class BeliefUpdater:
             with slp_vectorized():  # compiled (or read from the cache) with SLP on, once
                 single = entry_point(update_one, np.full(S, 1.0 / S), 0, 0, *tables,
                                      np.empty(S))
-        else:
-            tables = self._vector
+        else:  # the tables by their addresses (self._vector keeps them)
+            tables = tuple(int(t.ctypes.data) for t in self._vector)
             single = entry_point(vector_one, np.full(S, 1.0 / S), 0, 0, *tables, np.empty(S))
         #: The single update's compiled call and its tables (see :meth:`update`).
         self._single, (self._single_ints, self._single_floats) = single, tables

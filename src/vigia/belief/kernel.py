@@ -43,6 +43,7 @@ from vigia.belief._vector import (
     MIX_SIZES,
     STACK_STATES,
     XOR_SHAPES,
+    peek,
     vector_check,
     vector_update,
 )
@@ -197,6 +198,13 @@ def tile_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pass
     return passes
 
 
+def _flat(plans: list[list[Pass]] | list[list[Pass] | None]) -> tuple[list[Pass], np.ndarray]:
+    """Every action's passes in one list (None: none), and the ``A + 1`` offsets where each
+    action's begin."""
+    passes = [p for ps in plans for p in (ps or [])]
+    return passes, np.cumsum([0] + [len(ps or []) for ps in plans])
+
+
 def pack(plans: list[list[Pass] | None], columns: np.ndarray, num_observations: int
          ) -> tuple[np.ndarray, np.ndarray]:
     """The plans of every action and the observation columns as ``(ints, floats)``.
@@ -206,10 +214,8 @@ def pack(plans: list[list[Pass] | None], columns: np.ndarray, num_observations: 
     ``floats``: the columns ``(A * Z, S)``, then the entries' values ``f[l, j]`` (LAST passes:
     the dense factor row by row, so ``first..end`` are ``k * k`` values and no ``l, j``).
     """
-    A = len(plans)
-    S = columns.shape[1]
-    passes = [p for ps in plans for p in (ps or [])]
-    offsets = np.cumsum([0] + [len(ps or []) for ps in plans])
+    A, S = len(plans), columns.shape[1]
+    passes, offsets = _flat(plans)
     rows, lj, values = [], [], [columns.ravel()]
     value_at = columns.size
     lj_at = HEADER + A + 1 + PASS_FIELDS * len(passes)
@@ -405,7 +411,7 @@ def slp_vectorized() -> Iterator[None]:
         numba.core.config.SLP_VECTORIZE = before
 
 
-_T, _3, _4 = np.uint64(TILE), np.uint64(3), np.uint64(4)
+_T, _3, _4, _8 = np.uint64(TILE), np.uint64(3), np.uint64(4), np.uint64(8)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -623,6 +629,9 @@ def tile_batch(actions, observations, A, Z):  # pragma: no cover (compiled)
 
 #: Numbers per register of the vector kernel: it runs models of a multiple of this many states.
 VECTOR_LANES = 8
+#: Models up to this many states may take a factor of a shape without code as a block-sparse
+#: pass of the whole matrix (built dense first: ``S * S`` numbers).
+VECTOR_EXPAND_STATES = 1024
 #: Fields per pass in the vector kernel's table: key, inner or sparse starts, table offset.
 VECTOR_FIELDS = 3
 
@@ -638,14 +647,19 @@ def entry_point(dispatcher: numba.core.registry.CPUDispatcher, *args: object
     return dispatcher.overloads[tuple(numba.typeof(a) for a in args)].entry_point
 
 
-def vector_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pass]:
+def vector_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pass] | None:
     """The passes of the vector kernel for ``b T``: every Kronecker factor of ``T`` that is
     no identity its own pass, an :data:`AXIS` pass where :mod:`vigia.belief._vector` has code
     for its shape, else a :data:`SPARSE` pass of the whole ``S x S`` matrix it is (``T``
-    itself where it has no factors). ``chain`` as for :func:`plan`."""
+    itself where it has no factors). None where that would be slower than the BLAS products
+    of the kernels before: a transition without factors that is dense (more than
+    :data:`SPARSE_PASS_DENSITY` non-zeros), or a factor to expand past
+    :data:`VECTOR_EXPAND_STATES` states. ``chain`` as for :func:`plan`."""
     S = len(T)
     chain = kronecker_chain(T) if chain is None else chain
     if len(chain) == 1:
+        if np.count_nonzero(T) > SPARSE_PASS_DENSITY * S * S:
+            return None
         return [Pass(1, np.asarray(T), 1, SPARSE)]
     passes, outer = [], 1
     for f in chain:
@@ -654,6 +668,8 @@ def vector_plan(T: np.ndarray, chain: list[np.ndarray] | None = None) -> list[Pa
         if not np.array_equal(f, np.eye(k)):
             if (k, inner) in XOR_SHAPES or (inner % VECTOR_LANES == 0 and k in MIX_SIZES):
                 passes.append(Pass(outer, f, inner, AXIS))
+            elif S > VECTOR_EXPAND_STATES:
+                return None
             else:
                 passes.append(Pass(1, np.kron(np.kron(np.eye(outer), f), np.eye(inner)), 1,
                                    SPARSE))
@@ -682,8 +698,7 @@ def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: 
     block-sparse pass's eight values per entry (row ``l``, register ``b``: ``M[l, 8b:8b + 8]``).
     """
     A, S = len(plans), columns.shape[1]
-    passes = [p for ps in plans for p in ps]
-    offsets = np.cumsum([0] + [len(ps) for ps in plans])
+    passes, offsets = _flat(plans)
     rows, extra, values = [], [], [columns.ravel()]
     value_at = columns.size
     extra_at = HEADER + A + 1 + VECTOR_FIELDS * len(passes)
@@ -714,10 +729,12 @@ def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: 
 
 @numba.njit(cache=True, nogil=True)
 def vector_one(belief, a, z, ints, floats, out):  # pragma: no cover (compiled)
-    """Eq. 6 for one belief into ``out`` with the vector kernel's table: the observation's
+    """Eq. 6 for one belief into ``out`` with the vector kernel's table, ``ints`` and
+    ``floats`` given by their addresses (``array.ctypes.data``; the caller keeps the arrays
+    alive: an address passes in a tenth of the time an array takes): the observation's
     probability (0 or not finite where the update failed), or -2 for an index out of range,
     an array of the wrong shape or strides, or a belief that is no distribution."""
-    A, Z, S = ints[_0], ints[_1], ints[_2]
+    A, Z, S = peek(ints, _0), peek(ints, _1), peek(ints, _2)
     if (a < 0 or a >= A or z < 0 or z >= Z or belief.shape[0] != S or out.shape[0] != S
             or belief.strides[0] != 8 or out.strides[0] != 8):
         return -2.0
@@ -725,8 +742,8 @@ def vector_one(belief, a, z, ints, floats, out):  # pragma: no cover (compiled)
         return -2.0
     if S <= STACK_STATES:  # no allocation: a tenth of the update's time on the robot model
         return vector_update(belief, _0, np.uint64(a), np.uint64(z), ints, floats, None, out, _0)
-    return vector_update(belief, _0, np.uint64(a), np.uint64(z), ints, floats, np.empty(2 * S),
-                         out, _0)
+    return vector_update(belief, _0, np.uint64(a), np.uint64(z), ints, floats,
+                         np.empty(2 * S + _8), out, _0)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -736,7 +753,7 @@ def _vector_rows(flat_in, actions, observations, ints, floats, flat_out, status,
     ``status[i]``: 0 done, 1 the observation failed (impossible or not finite), 2 the belief
     is no distribution, 4 its action or observation is out of range."""
     A, Z, S = ints[_0], ints[_1], ints[_2]
-    work = np.empty(2 * S)
+    work = np.empty(2 * S + _8)
     for i in range(first, end):
         a, z = actions[i], observations[i]
         if a < 0 or a >= A or z < 0 or z >= Z:
