@@ -351,9 +351,9 @@ class BeliefUpdater:
                      ) -> np.ndarray:
         """Posterior beliefs ``(B, S)`` for beliefs ``(B, S)``, actions ``(B,)`` and
         observations ``(B,)`` (indices); row ``i`` equals ``update(beliefs[i], ...)``."""
+        # The tile and vector kernels check that the beliefs are distributions themselves.
         beliefs = (self._beliefs(beliefs, 2) if self._tiles is None and self._vector is None
-                   else np.ascontiguousarray(_as_array(beliefs, self.num_states, 2)))  # checked
-        # in the kernel
+                   else np.ascontiguousarray(_as_array(beliefs, self.num_states, 2)))
         actions = np.ascontiguousarray(_indices(actions, "actions"))
         observations = np.ascontiguousarray(_indices(observations, "observations"))
         B = beliefs.shape[0]
