@@ -73,5 +73,5 @@ def test_the_results_table_is_the_one_its_runs_give() -> None:
     text = table(runs, {n: s.split for n, s in scenarios.items()},
                  {n: is_nominal(s) for n, s in scenarios.items()})
     shown = DOC.read_text().split("<!-- bench:begin -->\n")[1].split("<!-- bench:end -->")[0]
-    assert shown.startswith(text + "\n\nSeeds per scenario and navigator: 3, 5, 30; 2130 runs")
+    assert shown.startswith(text + "\n\nSeeds per scenario and navigator: 3, 5, 30; 3480 runs")
     assert len({o.seed for o in runs if o.navigator == "nav2" and o.scenario == "nominal"}) == 30
