@@ -52,6 +52,8 @@ def main() -> int:
     parser.add_argument("--no-doc", action="store_true", help="print only")
     parser.add_argument("scenarios", nargs="*", help="default: all (of --split)")
     args = parser.parse_args()
+    if args.first < 0:
+        parser.error(f"--from is the first seed, 0 or more; got {args.first}")
     names = args.scenarios or scenario_names(args.split)
     alpha = None
     if "vigia-POLICY" in args.navigators and args.seeds > args.first:

@@ -161,3 +161,11 @@ def test_the_fitted_robot_model_keeps_the_papers_structure_with_other_numbers():
     assert (model.num_states, model.num_actions, model.num_observations) == (128, 7, 128)
     assert consistency_problems(model) == []
     assert "fitted by vigia learn" in robot_text("robot-fitted.pomdp").splitlines()[1]
+
+
+def test_an_unknown_embedded_model_is_refused_by_name():
+    from vigia.errors import UnknownNameError
+
+    with pytest.raises(UnknownNameError, match="unknown embedded model 'robot-fited' "
+                       "\\(did you mean 'robot-fitted'\\?\\)"):
+        robot_factored("robot-fited")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from functools import cache
 
+from vigia.errors import UnknownNameError
 from vigia.formats.factored import parse_factored
 from vigia.model.factored import FactoredModel
 from vigia.model.generated import generated_text
@@ -23,6 +24,8 @@ EMBEDDED = {"robot": ROBOT_SOURCE, "robot-fitted": FITTED_SOURCE}
 def robot_factored(name: str = "robot") -> FactoredModel:
     """The embedded model ``name`` (the paper's by default) as a :class:`FactoredModel`,
     parsed once."""
+    if name not in EMBEDDED:
+        raise UnknownNameError("embedded model", name, EMBEDDED)
     return parse_factored(robot_text(EMBEDDED[name]), source=EMBEDDED[name])
 
 
