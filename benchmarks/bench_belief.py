@@ -2,22 +2,24 @@
 
 Prints two tables. Beliefs: the single update (goal: median 2 us or less, the Python call
 included) and batched updates (goal: 10,000,000 beliefs/s or more at batch 4096 on two cores)
-of the vector kernel (:mod:`vigia.belief._vector`: one belief at a time on whole 8-double
-registers), each with its ratio against a plain numpy baseline run in the same process (``x =
-b @ T[a] * O[a][:, z]``, ``x / x.sum()``, one belief at a time) and against the current kernel
-(the same :class:`~vigia.belief.BeliefUpdater` on the kernels before this one: the tile kernel
-for batches, ``update_one`` for the single update); beside them the batch on one thread, the
-passes kernel (before the tile kernel) and the previous :class:`KroneckerBlas` kernel (one
-Kronecker split ``kron(F, G)`` of each ``T[a]`` as two numpy/BLAS products per action group,
-then a compiled observe-and-normalize pass), all run turn by turn so that load weighs on all
-alike. The batch holds beliefs, actions and observations as they occur: robot episodes run
-under MLS, half from the nominal state, half from a random one. A second batch is all FP (the
-action with 16 observations). The ceiling rows are bare loops of independent multiply-adds in
-registers, on one thread and on two, of 4 doubles a vector (what numba makes of plain code on
-this CPU) and of 8 (AVX-512, as the vector kernel): the machine's measured peaks, and the FP
-batch's rate at each given its lane multiply-adds per belief. Decisors: ``decide_batch`` on
-10,000 beliefs, against the same decisor's ``decide`` one belief at a time. The belief table is
-written into ``--doc`` between the ``bench_belief`` markers.
+of the C vector kernel (:mod:`vigia.belief._native`, where built: one belief at a time on
+whole 8-double AVX-512 registers), each with its ratio against a plain numpy baseline run in
+the same process (``x = b @ T[a] * O[a][:, z]``, ``x / x.sum()``, one belief at a time) and
+against the current kernel (the numba vector kernel, :mod:`vigia.belief._vector`, which runs
+the same tables and was the default before); beside them the batch on one thread, the tile
+kernel and ``update_one`` (before the vector kernels), the passes kernel (before the tile
+kernel) and the previous :class:`KroneckerBlas` kernel (one Kronecker split ``kron(F, G)`` of
+each ``T[a]`` as two numpy/BLAS products per action group, then a compiled observe-and-normalize
+pass), all run turn by turn so that load weighs on all alike. The batch holds beliefs, actions
+and observations as they occur: robot episodes run under MLS, half from the nominal state, half
+from a random one. A second batch is all FP (the action with 16 observations). The ceiling rows
+are the machine's measured peaks: bare loops of independent multiply-adds in registers, on one
+thread and on two, of 4 doubles a vector (what numba makes of plain code on this CPU) and of 8
+(AVX-512, as the vector kernels), with the FP batch's rate at each given its lane multiply-adds
+per belief; and a copy of the batch (its 4 MB read, 4 MB written, as every update of it must)
+on one thread and on two, in beliefs per second. Decisors: ``decide_batch`` on 10,000 beliefs,
+against the same decisor's ``decide`` one belief at a time. The belief table is written into
+``--doc`` between the ``bench_belief`` markers.
 
     .venv/bin/python benchmarks/bench_belief.py [--doc docs/decisors.md] [--repeat 15]
 """
@@ -133,6 +135,28 @@ def fma_ceiling(threads: int, wide: bool, rounds: int = 1_000_000) -> tuple[floa
         wall = max(wall, work / (time.perf_counter() - began))
         cpu = max(cpu, work / (time.process_time() - began_cpu))
     return wall, cpu
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _copy_rows(src, dst, chunks):  # pragma: no cover (compiled)
+    B = src.shape[0]
+    for c in numba.prange(chunks):
+        for i in range(c * B // chunks, (c + 1) * B // chunks):
+            dst[i, :] = src[i, :]
+
+
+def copy_ceiling(beliefs: np.ndarray, threads: int, repeat: int = 30) -> float:
+    """Beliefs per wall second of copying the batch into a second array on ``threads``
+    threads (the best of ``repeat``): the memory traffic every batched update has, alone."""
+    out = np.empty_like(beliefs)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        _copy_rows(beliefs, out, 8 * threads)
+        best = min(per_call(lambda: _copy_rows(beliefs, out, 8 * threads), 10, repeat))
+    finally:
+        numba.set_num_threads(before)
+    return len(beliefs) / best
 
 
 def multiply_adds(updater: BeliefUpdater, a: int) -> int:
@@ -267,12 +291,15 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=15)
     args = parser.parse_args()
     model = load_model("robot")
-    updater = BeliefUpdater(model)
+    updater = BeliefUpdater(model)  # the C kernel where built, else the numba vector kernel
     current = BeliefUpdater(model)
-    current._use_vector_kernel(False)  # the tile kernel (batches), update_one (single): before
+    current._use_kernel("vector")  # the numba vector kernel: the default before the C one
+    tile = BeliefUpdater(model)
+    tile._use_kernel("tile")  # the tile kernel (batches), update_one (single): before those
     passes = BeliefUpdater(model)
-    passes._use_vector_kernel(False)
+    passes._use_kernel("tile")
     passes._tiles = None  # the passes kernel: batches before the tile kernel
+    kernel_name = "C kernel" if updater._native else "numba vector kernel (no C kernel here)"
     T = [model.dense_T(a) for a in range(model.num_actions)]
     O = [model.dense_O(a) for a in range(model.num_actions)]
 
@@ -295,12 +322,12 @@ def main() -> None:
     fp_obs = np.array([np.random.default_rng(2).choice(model.num_observations, p=O[0][s])
                        for s in np.argmax(beliefs, axis=1)])
     b, a, z = beliefs[0], int(actions[0]), int(observations[0])
-    for kernel in (updater, current):
+    for kernel in (updater, current, tile):
         np.testing.assert_allclose(kernel.update(b, a, z), baseline(b, a, z), rtol=1e-12)
     old = KroneckerBlas(model)
     for acts, obs in ((actions, observations), (fp_only, fp_obs)):
         exact = np.array([baseline(*row) for row in zip(beliefs, acts, obs, strict=True)])
-        for kernel in (updater, current, passes, old):
+        for kernel in (updater, current, tile, passes, old):
             np.testing.assert_allclose(kernel.update_batch(beliefs, acts, obs), exact,
                                        rtol=1e-12, atol=1e-300)
 
@@ -320,6 +347,7 @@ def main() -> None:
     fns: dict[str, tuple[Callable[[], object], int]] = {
         "single": (lambda: updater.update(b, a, z), 2000),
         "current single": (lambda: current.update(b, a, z), 2000),
+        "tile single": (lambda: tile.update(b, a, z), 2000),
         "numpy single": (lambda: baseline(b, a, z), 2000),
         "numpy loop": (lambda: [baseline(*row) for row in zip(
             beliefs[:256], actions[:256], observations[:256], strict=True)], 2),
@@ -328,7 +356,8 @@ def main() -> None:
         fns[name] = (lambda acts=acts, obs=obs: updater.update_batch(beliefs, acts, obs), 10)
         fns[f"{name} 1 thread"] = (one_thread(
             lambda acts=acts, obs=obs: updater.update_batch(beliefs, acts, obs)), 10)
-        for label, kernel in (("current", current), ("passes", passes), ("old", old)):
+        for label, kernel in (("current", current), ("tile", tile), ("passes", passes),
+                              ("old", old)):
             fns[f"{label} {name}"] = (
                 lambda kernel=kernel, acts=acts, obs=obs: kernel.update_batch(beliefs, acts, obs),
                 10)
@@ -337,6 +366,7 @@ def main() -> None:
     times, cpu = interleaved(fns, repeat=args.repeat, blas=frozenset(
         name for name in fns if name.split()[0] in ("numpy", "passes", "old")))
     ceiling = {(n, wide): fma_ceiling(n, wide) for wide in (False, True) for n in (1, 2)}
+    copying = {n: copy_ceiling(beliefs, n) for n in (1, 2)}
     load_after = os.getloadavg()[0]
     median = {k: statistics.median(v) / per[k] for k, v in times.items()}
     best = {k: min(v) / per[k] for k, v in times.items()}
@@ -344,17 +374,21 @@ def main() -> None:
     lines = ["| per belief | wall median | wall best | CPU median | rate (wall median) | "
              "vs numpy | vs current kernel | goal |",
              "|---|---|---|---|---|---|---|---|"]
-    rows = [("single, vector kernel (Python call included)", "single", "numpy single",
+    rows = [(f"single, {kernel_name} (Python call included)", "single", "numpy single",
              "current single"),
-            ("single, current kernel (`update_one`)", "current single", "numpy single",
+            ("single, numba vector kernel (current)", "current single", "numpy single",
+             "current single"),
+            ("single, `update_one` (before the vector kernels)", "tile single", "numpy single",
              "current single"),
             ("numpy: `b @ T[a] * O[a][:, z]`, normalized", "numpy single", "numpy single", None)]
     for name, what in (("mix", "occurring mix"), ("FP", "all FP")):
-        rows += [(f"batch 4096, {what} (vector kernel)", name, "numpy loop", f"current {name}"),
-                 (f"batch 4096, {what} (vector kernel, 1 thread)", f"{name} 1 thread",
+        rows += [(f"batch 4096, {what} ({kernel_name})", name, "numpy loop", f"current {name}"),
+                 (f"batch 4096, {what} ({kernel_name}, 1 thread)", f"{name} 1 thread",
                   "numpy loop", f"current {name}"),
-                 (f"current kernel (tile), {what}", f"current {name}", "numpy loop",
+                 (f"numba vector kernel (current), {what}", f"current {name}", "numpy loop",
                   f"current {name}"),
+                 (f"tile kernel (before the vector kernels), {what}", f"tile {name}",
+                  "numpy loop", f"current {name}"),
                  (f"passes kernel (before the tile kernel), {what}", f"passes {name}",
                   "numpy loop", f"current {name}"),
                  (f"old kernel (KroneckerBlas), {what}", f"old {name}", "numpy loop",
@@ -376,6 +410,10 @@ def main() -> None:
                      f"vector, {n} thread{'s' * (n > 1)} | {wall / 1e9:.1f} G/s | | "
                      f"{per_cpu / 1e9:.1f} G per CPU s | FP at that rate: {wall / fma:,.0f}/s | "
                      f"| | FP batch: {fma / median_cpu['FP'] / per_cpu:.0%} of it per CPU s |")
+    for n, rate in copying.items():
+        lines.append(f"| ceiling: copying the batch (4 MB read, 4 MB written), {n} "
+                     f"thread{'s' * (n > 1)} | {1e6 / rate:.3f} us | | | {rate:,.0f}/s | | | "
+                     f"occurring mix: {median['mix'] * rate:.1f}x its time |")
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     footer = (f"\n\n`benchmarks/bench_belief.py`, {when}, {args.repeat} interleaved "
               f"repetitions; load average {load_before:.1f} before "
@@ -384,8 +422,8 @@ def main() -> None:
               "repetition; CPU: the process's CPU seconds (all threads) per belief. FP's update "
               f"is {fma:,} lane multiply-adds in the vector kernel (each factor's pass on whole "
               "registers, zeros included; the observation, its sum and the normalization). "
-              "\"Current kernel\": the tile kernel for batches and `update_one` for the single "
-              "update, as before this kernel.")
+              "\"Current kernel\": the numba vector kernel, the default before the C kernel "
+              "(it runs the same tables, and runs where the C kernel is not built).")
     if max(load_before, load_after) > 1.5:
         footer += (" The machine was loaded: the absolute figures are this process's share of "
                    "it (the kernel scheduler shares the cores between sessions, whatever their "

@@ -3,7 +3,7 @@ import warnings
 import numpy as np
 import pytest
 
-from vigia.belief import BeliefUpdater, ImpossibleObservationWarning
+from vigia.belief import BeliefUpdater, ImpossibleObservationWarning, exact
 from vigia.errors import ImpossibleObservationError, UnknownNameError, VigiaError
 from vigia.model import POMDP, RewardRules
 
@@ -239,17 +239,23 @@ def test_the_lane_helpers_are_the_generators_output():
         _lanes.TILE)
 
 
-@pytest.mark.parametrize("vector", [True, False])
-def test_the_batch_kernels_keep_partial_tiles_and_impossible_rows_apart(vector):
+#: The kernels of a model with the vector kernel's tables: the C one where it is built.
+KERNELS = [pytest.param("native", marks=pytest.mark.skipif(
+    not exact.NATIVE, reason="the C kernel is not built here (see the test that says why)")),
+    "vector", "tile"]
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_the_batch_kernels_keep_partial_tiles_and_impossible_rows_apart(kernel):
     """A small batch (the serial kernels) whose (action, observation) groups fill partial
     tiles, with one impossible observation: every other row equals plain numpy eq. 6, the
-    impossible one raises naming its row, or keeps its prediction; in the vector kernel and in
-    the tile kernel before it."""
+    impossible one raises naming its row, or keeps its prediction; in the C and numba vector
+    kernels and in the tile kernel before them."""
     from vigia.formats import load_model
 
     model = load_model("robot")
     updater = BeliefUpdater(model)
-    updater._use_vector_kernel(vector)
+    updater._use_kernel(kernel)
     assert updater._tiles is not None  # every action factors or is sparse: the tile kernel
     rng = np.random.default_rng(12)
     B = 37
@@ -267,7 +273,7 @@ def test_the_batch_kernels_keep_partial_tiles_and_impossible_rows_apart(vector):
     with pytest.raises(ImpossibleObservationError, match="from belief 5 of the batch"):
         updater.update_batch(beliefs, actions, observations)
     keeping = BeliefUpdater(model, on_impossible="predict")
-    keeping._use_vector_kernel(vector)
+    keeping._use_kernel(kernel)
     with pytest.warns(ImpossibleObservationWarning):
         out = keeping.update_batch(beliefs, actions, observations)
     np.testing.assert_allclose(out[5], predicted, rtol=1e-12, atol=1e-300)
@@ -276,13 +282,13 @@ def test_the_batch_kernels_keep_partial_tiles_and_impossible_rows_apart(vector):
         np.testing.assert_allclose(out[i], x / x.sum(), rtol=1e-12, atol=1e-300)
 
 
-@pytest.mark.parametrize("vector", [True, False])
-def test_the_batch_kernels_refuse_what_is_no_distribution_naming_the_row(vector):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_the_batch_kernels_refuse_what_is_no_distribution_naming_the_row(kernel):
     from vigia.formats import load_model
 
     model = load_model("robot")
     updater = BeliefUpdater(model)
-    updater._use_vector_kernel(vector)
+    updater._use_kernel(kernel)
     beliefs = np.tile(model.start, (40, 1))
     actions, observations = np.zeros(40, dtype=np.int64), np.zeros(40, dtype=np.int64)
     for row, value, message in ((3, 0.5, "belief 3 of the batch sums to 1.5"),
@@ -324,13 +330,16 @@ def _vector_model() -> POMDP:
                  RewardRules.from_rows([]), source="vector.pomdp")
 
 
-def test_the_vector_kernel_takes_every_kind_of_pass_as_plain_numpy_eq6():
-    """Every pass shape of the vector kernel, single and batched (parallel and serial), against
-    plain numpy ``b @ T[a] * O[a][:, z]`` normalized, an independent oracle, at rtol 1e-12."""
+@pytest.mark.parametrize("kernel", KERNELS[:2])
+def test_the_vector_kernel_takes_every_kind_of_pass_as_plain_numpy_eq6(kernel):
+    """Every pass shape of the vector kernels (C and numba), single and batched (parallel and
+    serial), against plain numpy ``b @ T[a] * O[a][:, z]`` normalized, an independent oracle,
+    at rtol 1e-12."""
     from vigia.belief.kernel import AXIS, SPARSE
 
     model = _vector_model()
     updater = BeliefUpdater(model)
+    updater._use_kernel(kernel)
     assert updater._vector is not None
     shapes = [[(p.kind, len(p.factor), p.inner) for p in ps] for ps in updater.vector_plans]
     assert shapes == [[(AXIS, 2, 48), (AXIS, 3, 16), (AXIS, 8, 2), (AXIS, 2, 1)],
@@ -367,12 +376,14 @@ def test_a_dense_transition_without_factors_keeps_the_blas_kernels():
     np.testing.assert_allclose(updater.update(b, 0, 1), eq6(model, b, 0, 1), rtol=1e-12)
 
 
-def test_the_single_updates_fast_path_refuses_what_it_cannot_take():
+@pytest.mark.parametrize("kernel", KERNELS[:2])
+def test_the_single_updates_fast_path_refuses_what_it_cannot_take(kernel):
     """What the compiled entry point must not take goes the checked way: a strided view (the
     same numbers), a read-only array, a belief of the wrong length or no distribution, indices
     out of range or past int64."""
     model = _vector_model()
     updater = BeliefUpdater(model)
+    updater._use_kernel(kernel)
     rng = np.random.default_rng(23)
     b = rng.dirichlet(np.ones(model.num_states))
     want = updater.update(b, 1, 2)
@@ -406,3 +417,91 @@ def test_a_kernels_parallel_and_serial_compilations_keep_apart_in_the_cache():
             "parallel")
         assert serial.py_func.__qualname__ == parallel.py_func.__qualname__ + "_serial"
         assert serial.py_func.__code__.co_code == parallel.py_func.__code__.co_code
+
+
+def test_the_c_kernel_is_built_where_a_compiler_and_avx512_are():
+    """The C kernel is an optional extension (an install without a C compiler still works): on
+    a Linux machine with a compiler and an AVX-512 CPU, as CI's, it must have been built and
+    must run, so that no test of it is skipped unnoticed."""
+    import shutil
+    from pathlib import Path
+
+    cpuinfo = Path("/proc/cpuinfo")
+    if not cpuinfo.is_file() or shutil.which("cc") is None:
+        pytest.skip("not a Linux machine with a C compiler")
+    flags = cpuinfo.read_text().split()
+    if "avx512f" not in flags or "fma" not in flags:
+        pytest.skip("the CPU lacks AVX-512F or FMA")
+    assert exact.NATIVE, "vigia.belief._native was not built: reinstall (pip install -e .)"
+    assert BeliefUpdater(_robot())._native
+
+
+def _robot() -> POMDP:
+    from vigia.formats import load_model
+
+    return load_model("robot")
+
+
+@pytest.mark.skipif(not exact.NATIVE, reason="the C kernel is not built here")
+def test_the_c_kernel_names_the_argument_of_the_wrong_type_or_shape():
+    from vigia.belief import _native
+
+    updater = BeliefUpdater(_robot())
+    ints, floats = updater._packed_vector
+    b, out = np.full(128, 1.0 / 128), np.empty(128)
+    with pytest.raises(TypeError, match="ints must be a C-contiguous 1-dimensional array of "
+                                        "uint64"):
+        _native.update_one(b, 0, 0, ints.astype(np.int64), floats, out)
+    with pytest.raises(TypeError, match="out must be a numpy array, not list"):
+        _native.update_one(b, 0, 0, ints, floats, [0.0] * 128)
+    with pytest.raises(TypeError, match="out must be a C-contiguous, writable"):
+        frozen = out.copy()
+        frozen.flags.writeable = False
+        _native.update_one(b, 0, 0, ints, floats, frozen)
+    with pytest.raises(ValueError, match="out must have 128 numbers"):
+        _native.update_one(b, 0, 0, ints, floats, out[:64])
+    with pytest.raises(TypeError, match="takes 6 arguments"):
+        _native.update_one(b, 0, 0, ints, floats)
+    # A belief it cannot read is no error here: -2, for the updater's checks to word.
+    assert _native.update_one(b[::2], 0, 0, ints, floats, out) == -2.0
+    assert _native.update_one(b, 7, 0, ints, floats, out) == -4.0
+    beliefs, status = np.tile(b, (4, 1)), np.empty(4, dtype=np.int64)
+    zeros = np.zeros(4, dtype=np.int64)
+    with pytest.raises(ValueError, match=r"beliefs and out must be \(4, 128\)"):
+        _native.update_batch(beliefs, zeros[:3], zeros, ints, floats, np.empty((4, 128)),
+                             status, 2)
+    _native.update_batch(beliefs, zeros, zeros, ints, floats, outs := np.empty((4, 128)),
+                         status, 2)
+    np.testing.assert_array_equal(status, 0)
+    np.testing.assert_allclose(outs[0], updater.update(b, 0, 0), rtol=1e-12)
+
+
+@pytest.mark.skipif(not exact.NATIVE, reason="the C kernel is not built here")
+def test_the_c_posterior_returns_none_for_what_takes_the_checked_way():
+    """``_native.posterior`` (the single update's fast path) gives the posterior, or None for
+    anything the updater's checks must word: never a wrong answer, never its own error."""
+    from vigia.belief import _native
+
+    model = _robot()
+    updater = BeliefUpdater(model)
+    ints, floats = updater._packed_vector
+    b = np.random.default_rng(31).dirichlet(np.ones(128))
+    got = _native.posterior(b, 0, 3, ints, floats)
+    np.testing.assert_allclose(got, eq6(model, b, 0, 3), rtol=1e-12)
+    point = np.eye(128)[0]
+    impossible = int(np.flatnonzero((point @ model.dense_T(1)) @ model.dense_O(1) == 0)[0])
+    for args in ((b.tolist(), 0, 3), (b[::2], 0, 3), (b[:64], 0, 3), (b.astype(np.float32), 0, 3),
+                 (2 * b, 0, 3), (b, True, 3), (b, 0, 3.0), (b, 2**70, 3), (b, -1, 3),
+                 (b, 7, 3), (b, 0, model.num_observations), (point, 1, impossible)):
+        assert _native.posterior(*args, ints, floats) is None, args
+
+
+def test_without_the_c_kernel_the_numba_vector_kernel_runs(monkeypatch):
+    monkeypatch.setattr(exact, "NATIVE", False)
+    model = _robot()
+    updater = BeliefUpdater(model)
+    assert updater._vector is not None and not updater._native
+    b = np.random.default_rng(32).dirichlet(np.ones(128))
+    np.testing.assert_allclose(updater.update(b, 0, 3), eq6(model, b, 0, 3), rtol=1e-12)
+    with pytest.raises(VigiaError, match="the C belief kernel is not available here"):
+        updater._use_kernel("native")

@@ -49,12 +49,23 @@ from vigia.belief.kernel import (
 from vigia.errors import ImpossibleObservationError, VigiaError
 from vigia.model import POMDP
 
+try:  # the C vector kernel, built at install where a C compiler is (setup.py)
+    import vigia.belief._native as _native
+except ImportError:  # pragma: no cover (an install without a C compiler)
+    _native = None
+
+#: Whether the C vector kernel runs here (built, and the CPU has AVX-512 and FMA); where not,
+#: the numba vector kernel runs the same tables.
+NATIVE: bool = _native is not None and bool(_native.available())
+
 __all__ = ["BeliefUpdater", "ImpossibleObservationWarning", "OnImpossible", "as_beliefs",
            "describe_belief", "kronecker_factors"]
 
 _FLOAT = np.dtype(np.float64)
 
 OnImpossible = Literal["raise", "predict"]
+#: The kernels an updater can run on (see :meth:`BeliefUpdater._use_kernel`).
+Kernel = Literal["native", "vector", "tile"]
 
 
 class ImpossibleObservationWarning(UserWarning):
@@ -169,24 +180,49 @@ class BeliefUpdater:
         self._packed_vector = None if self.vector_plans is None else pack_vector(
             self.vector_plans, columns, self.num_observations)
         self._scratch = np.empty(0)
-        self._use_vector_kernel(True)
+        self._use_kernel("native" if NATIVE else "vector")
 
-    def _use_vector_kernel(self, use: bool) -> None:
-        """Run on the vector kernel where the model has one (``use``), else on the kernels
-        before it (the tile kernel for batches, ``update_one`` for single updates: what
-        benchmarks/bench_belief.py compares against)."""
-        self._vector = self._packed_vector if use else None
+    def _use_kernel(self, kernel: Kernel) -> None:
+        """Run on ``kernel`` where the model has the vector kernel's tables, else on the tile
+        kernel: ``"native"``, the C vector kernel (the default where :data:`NATIVE`);
+        ``"vector"``, the numba one (the default elsewhere); ``"tile"``, the kernels before
+        them (the tile kernel for batches, ``update_one`` for single updates).
+        benchmarks/bench_belief.py compares the three."""
+        if kernel == "native" and not NATIVE:
+            raise VigiaError("the C belief kernel is not available here (vigia.belief._native "
+                             "was not built, or the CPU lacks AVX-512): use 'vector'")
+        self._vector = self._packed_vector if kernel != "tile" else None
+        self._native = kernel == "native" and self._vector is not None
         S = self.num_states
         if self._vector is None:
             tables = self._ints, self._floats
             with slp_vectorized():  # compiled (or read from the cache) with SLP on, once
                 single = entry_point(update_one, np.full(S, 1.0 / S), 0, 0, *tables,
                                      np.empty(S))
+        elif self._native:
+            tables, single = self._vector, _native.update_one
         else:  # the tables by their addresses (self._vector keeps them)
             tables = tuple(int(t.ctypes.data) for t in self._vector)
             single = entry_point(vector_one, np.full(S, 1.0 / S), 0, 0, *tables, np.empty(S))
         #: The single update's compiled call and its tables (see :meth:`update`).
         self._single, (self._single_ints, self._single_floats) = single, tables
+        #: The fast path of :meth:`update`: ``(belief, a, z, ints, floats)`` to the posterior,
+        #: or None for the checked way.
+        self._posterior = _native.posterior if self._native else self._compiled_posterior
+
+    def _compiled_posterior(self, belief: object, action: object, observation: object,
+                            ints: object, floats: object) -> np.ndarray | None:
+        """:meth:`update`'s fast path on the numba kernels (as ``_native.posterior``)."""
+        if (type(belief) is np.ndarray and belief.ndim == 1 and belief.dtype is _FLOAT
+                and type(action) is int and type(observation) is int):
+            out = np.empty(self.num_states)
+            try:
+                total = self._single(belief, action, observation, ints, floats, out)
+            except OverflowError:  # an index past int64: the checked way words it
+                return None
+            if 0.0 < total < np.inf:
+                return out
+        return None
 
     # -- indices ---------------------------------------------------------------------------
 
@@ -228,19 +264,13 @@ class BeliefUpdater:
                ) -> np.ndarray:
         """The posterior belief after doing ``action`` in ``belief`` and observing
         ``observation`` (eq. 6); a new array."""
-        # The fast path: a float64 vector and int indices go straight to the compiled kernel
-        # (its entry point: no type dispatch), which checks the ranges, the shape, the strides
-        # and that the belief is a distribution itself.
-        if (type(belief) is np.ndarray and belief.ndim == 1 and belief.dtype is _FLOAT
-                and type(action) is int and type(observation) is int):
-            out = np.empty(self.num_states)
-            try:
-                total = self._single(belief, action, observation, self._single_ints,
-                                     self._single_floats, out)
-            except OverflowError:  # an index past int64: the checks below word it
-                total = -2.0
-            if 0.0 < total < np.inf:
-                return out
+        # The fast path: a float64 vector and int indices straight to the compiled kernel,
+        # which checks the types, ranges, shape, strides and that the belief is a
+        # distribution itself; None: the checked way below, which words what was wrong.
+        posterior = self._posterior(belief, action, observation, self._single_ints,
+                                    self._single_floats)
+        if posterior is not None:
+            return posterior
         posterior, impossible = self.update_or_predict(belief, action, observation)
         if impossible is not None:
             self._impossible(impossible)
@@ -390,9 +420,13 @@ class BeliefUpdater:
         or not finite), for the caller to explain. The kernel checks the indices and that each
         belief is a distribution; the errors are worded here."""
         status = np.empty(len(beliefs), dtype=np.int64)
-        if len(beliefs) >= PARALLEL_GROUP:
+        threads = numba.get_num_threads() if len(beliefs) >= PARALLEL_GROUP else 1
+        if self._native:
+            _native.update_batch(beliefs, actions, observations, *self._vector, out, status,
+                                 threads)
+        elif threads > 1:
             vector_batch(beliefs, actions, observations, *self._vector, out, status,
-                         min(len(beliefs), 8 * numba.get_num_threads()))
+                         min(len(beliefs), 8 * threads))
         else:
             vector_batch_serial(beliefs, actions, observations, *self._vector, out, status, 1)
         if np.any(status >= 4):
