@@ -58,6 +58,11 @@ BEGIN, END = "<!-- bench_belief: begin -->", "<!-- bench_belief: end -->"
 #: OpenBLAS's threads keep spinning for a while after a call (about 0.1 s here: the FP batch
 #: after the KroneckerBlas one ran at half speed with a pause of 0.02 s).
 PAUSE, BLAS_PAUSE = 0.02, 0.25
+#: Seconds a function runs untimed before its timed calls: a core that slept through a pause
+#: runs slowly for a while after it (here a batch after 0.25 s of sleep ran at half the rate of
+#: one after 0.02 s, with or without BLAS before it), which must not fall on whichever function
+#: comes first after the pause.
+WARM = 0.05
 #: Multiply-adds per round of the ceiling loop (16 independent chains of 4 doubles).
 CEILING_WIDTH = 64
 
@@ -225,9 +230,13 @@ class KroneckerBlas:
 
 def per_call(fn: Callable[[], object], number: int, repeat: int, cpu: list[float] | None = None
              ) -> list[float]:
-    """Wall seconds per call, one figure per repetition of ``number`` calls; the process's CPU
-    seconds per call (all its threads) appended to ``cpu`` where given."""
+    """Wall seconds per call, one figure per repetition of ``number`` calls, after ``fn`` ran
+    untimed for :data:`WARM` seconds; the process's CPU seconds per call (all its threads)
+    appended to ``cpu`` where given."""
+    warm_until = time.perf_counter() + WARM
     fn()
+    while time.perf_counter() < warm_until:
+        fn()
     found = []
     for _ in range(repeat):
         began, began_cpu = time.perf_counter(), time.process_time()
