@@ -505,3 +505,36 @@ def test_without_the_c_kernel_the_numba_vector_kernel_runs(monkeypatch):
     np.testing.assert_allclose(updater.update(b, 0, 3), eq6(model, b, 0, 3), rtol=1e-12)
     with pytest.raises(VigiaError, match="the C belief kernel is not available here"):
         updater._use_kernel("native")
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="no fork() here")
+@pytest.mark.parametrize("kernel", KERNELS[:1])
+def test_a_forked_child_updates_batches_after_the_parent_ran_threads(kernel, tmp_path):
+    """GNU OpenMP's threads do not survive fork(): a child of a process that ran a parallel
+    batch hung in its first one (multiprocessing forks by default on Linux). The child runs
+    its batches on one thread and gets the parent's numbers; the wait for it is bounded."""
+    import os
+    import time
+
+    model = _robot()
+    updater = BeliefUpdater(model)
+    updater._use_kernel(kernel)
+    beliefs = np.random.default_rng(33).dirichlet(np.ones(128), size=1024)
+    fp = np.zeros(1024, dtype=np.int64)
+    want = updater.update_batch(beliefs, fp, fp)  # on the parent's threads
+    result = tmp_path / "child.npy"
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover (the child)
+        try:
+            np.save(result, updater.update_batch(beliefs, fp, fp))
+        finally:
+            os._exit(0)
+    deadline, exited = time.monotonic() + 60, False
+    while not exited and time.monotonic() < deadline:
+        exited = os.waitpid(pid, os.WNOHANG)[0] != 0
+        time.sleep(0.02)
+    if not exited:
+        os.kill(pid, 9)
+        os.waitpid(pid, 0)
+    assert exited, "the forked child hung in its batch"
+    np.testing.assert_array_equal(np.load(result), want)

@@ -34,6 +34,7 @@
 
 #ifdef _OPENMP
 #include <omp.h>
+#include <pthread.h>
 #endif
 
 #define LANES 8
@@ -391,6 +392,15 @@ static PyObject *posterior(PyObject *self, PyObject *const *args, Py_ssize_t nar
     Py_RETURN_NONE;
 }
 
+#ifdef _OPENMP
+/* GNU OpenMP's threads do not survive fork(): a child of a process that ran a parallel region
+   (here, or in numba's kernels) hangs in its first one. A forked child runs its batches on its
+   own thread. */
+static int forked;
+
+static void after_fork_in_child(void) { forked = 1; }
+#endif
+
 static PyObject *update_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
@@ -427,7 +437,7 @@ static PyObject *update_batch(PyObject *self, PyObject *const *args, Py_ssize_t 
     /* Chunks of CHUNK rows handed out as threads come free: a thread that wakes late (a
        sleeping core of a virtual machine can take a good part of a batch's time) takes fewer
        chunks instead of holding the batch up by its share. */
-    if (threads > 1 && B > CHUNK) {
+    if (threads > 1 && B > CHUNK && !forked) {
         const long chunks = (long)((B + CHUNK - 1) / CHUNK);
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
         for (long c = 0; c < chunks; c++)
@@ -469,5 +479,11 @@ static struct PyModuleDef module = {
 PyMODINIT_FUNC PyInit__native(void)
 {
     import_array();
+#ifdef _OPENMP
+    if (pthread_atfork(NULL, NULL, after_fork_in_child) != 0) {
+        PyErr_SetString(PyExc_ImportError, "vigia.belief._native: pthread_atfork failed");
+        return NULL;
+    }
+#endif
     return PyModule_Create(&module);
 }
