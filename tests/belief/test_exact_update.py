@@ -538,3 +538,17 @@ def test_a_forked_child_updates_batches_after_the_parent_ran_threads(kernel, tmp
         os.waitpid(pid, 0)
     assert exited, "the forked child hung in its batch"
     np.testing.assert_array_equal(np.load(result), want)
+
+
+@pytest.mark.skipif(not exact.NATIVE, reason="the C kernel is not built here")
+def test_the_c_kernel_reads_the_table_with_the_python_sides_constants():
+    from vigia.belief import _native, _vector, kernel
+
+    assert (_native.LANES, _native.HEADER, _native.FIELDS, _native.BELIEF_TOLERANCE) == (
+        kernel.VECTOR_LANES, kernel.HEADER, kernel.VECTOR_FIELDS, kernel.BELIEF_TOLERANCE)
+    assert (_native.BLOCK_SPARSE, _native.STACK_STATES) == (_vector.BLOCK_SPARSE,
+                                                            _vector.STACK_STATES)
+    # Every pass the packer writes has code here (an unknown key would pass its belief on).
+    packed = {16 * k + inner for k, inner in _vector.XOR_SHAPES} | {
+        16 * k + _vector.LANES for k in _vector.MIX_SIZES} | {_vector.BLOCK_SPARSE}
+    assert sorted(_native.keys()) == sorted(packed)

@@ -45,6 +45,10 @@
 /* Rows of a batch a thread takes at a time. */
 #define CHUNK 64
 #define BLOCK_SPARSE 1
+/* The pass shapes with code (vigia.belief._vector.XOR_SHAPES and MIX_SIZES; keys() lists them
+   for the test that holds them equal): xor passes (k, inner), mix passes k. */
+#define XOR_SHAPES(X) X(2, 1) X(2, 2) X(2, 4) X(4, 1) X(4, 2) X(4, 4) X(8, 1) X(8, 2) X(8, 4)
+#define MIX_SIZES(X) X(2) X(3) X(4) X(5) X(6) X(7) X(8)
 #define HEADER 3
 #define FIELDS 3
 
@@ -164,10 +168,10 @@ INLINE void run_pass(double *restrict dst, const double *restrict src,
     const double *table = floats + row[2];
     switch (key) {
 #define XOR(k, inner) case 16 * k + inner: xor_pass(dst, src, table, S, k, inner); break;
-    XOR(2, 1) XOR(2, 2) XOR(2, 4) XOR(4, 1) XOR(4, 2) XOR(4, 4) XOR(8, 1) XOR(8, 2) XOR(8, 4)
+    XOR_SHAPES(XOR)
 #undef XOR
 #define MIX(k) case 16 * k + LANES: mix_pass(dst, src, table, S, k, a); break;
-    MIX(2) MIX(3) MIX(4) MIX(5) MIX(6) MIX(7) MIX(8)
+    MIX_SIZES(MIX)
 #undef MIX
     case BLOCK_SPARSE: block_sparse_pass(dst, src, ints + a, table, S); break;
     default: break;
@@ -450,6 +454,31 @@ static PyObject *update_batch(PyObject *self, PyObject *const *args, Py_ssize_t 
     Py_RETURN_NONE;
 }
 
+static PyObject *keys(PyObject *self, PyObject *unused)
+{
+    (void)self;
+    (void)unused;
+    const long known[] = {
+#define XOR(k, inner) 16 * k + inner,
+        XOR_SHAPES(XOR)
+#undef XOR
+#define MIX(k) 16 * k + LANES,
+        MIX_SIZES(MIX)
+#undef MIX
+        BLOCK_SPARSE};
+    const Py_ssize_t n = (Py_ssize_t)(sizeof known / sizeof known[0]);
+    PyObject *out = PyTuple_New(n);
+    for (Py_ssize_t i = 0; out != NULL && i < n; i++) {
+        PyObject *key = PyLong_FromLong(known[i]);
+        if (key == NULL) {
+            Py_CLEAR(out);
+            break;
+        }
+        PyTuple_SET_ITEM(out, i, key);
+    }
+    return out;
+}
+
 static PyObject *available(PyObject *self, PyObject *unused)
 {
     (void)self;
@@ -465,6 +494,7 @@ static PyMethodDef methods[] = {
      "update_one(belief, a, z, ints, floats, out) -> float: eq. 6 for one belief."},
     {"update_batch", (PyCFunction)(void (*)(void))update_batch, METH_FASTCALL,
      "update_batch(beliefs, actions, observations, ints, floats, out, status, threads)."},
+    {"keys", keys, METH_NOARGS, "keys() -> tuple: the pass keys this kernel has code for."},
     {"available", available, METH_NOARGS,
      "available() -> bool: whether this CPU runs the kernel (it has AVX-512F and FMA)."},
     {NULL, NULL, 0, NULL},
@@ -479,11 +509,24 @@ static struct PyModuleDef module = {
 PyMODINIT_FUNC PyInit__native(void)
 {
     import_array();
+    PyObject *m = PyModule_Create(&module);
+    if (m == NULL)
+        return NULL;
+    /* The table's constants, for the tests that hold them equal to the Python side's. */
+    if (PyModule_AddIntConstant(m, "LANES", LANES) || PyModule_AddIntConstant(m, "HEADER", HEADER)
+        || PyModule_AddIntConstant(m, "FIELDS", FIELDS)
+        || PyModule_AddIntConstant(m, "BLOCK_SPARSE", BLOCK_SPARSE)
+        || PyModule_AddIntConstant(m, "STACK_STATES", STACK_STATES)
+        || PyModule_AddObject(m, "BELIEF_TOLERANCE", PyFloat_FromDouble(BELIEF_TOLERANCE))) {
+        Py_DECREF(m);
+        return NULL;
+    }
 #ifdef _OPENMP
     if (pthread_atfork(NULL, NULL, after_fork_in_child) != 0) {
         PyErr_SetString(PyExc_ImportError, "vigia.belief._native: pthread_atfork failed");
+        Py_DECREF(m);
         return NULL;
     }
 #endif
-    return PyModule_Create(&module);
+    return m;
 }

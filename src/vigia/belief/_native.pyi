@@ -10,3 +10,12 @@ def update_one(belief: object, a: int, z: int, ints: np.ndarray, floats: np.ndar
 def update_batch(beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray,
                  ints: np.ndarray, floats: np.ndarray, out: np.ndarray, status: np.ndarray,
                  threads: int, /) -> None: ...
+
+LANES: int
+HEADER: int
+FIELDS: int
+BLOCK_SPARSE: int
+STACK_STATES: int
+BELIEF_TOLERANCE: float
+
+def keys() -> tuple[int, ...]: ...
