@@ -52,6 +52,18 @@ def test_the_budget_states_its_numbers_and_reads_the_environment(monkeypatch):
         Budget.default()
 
 
+def test_the_budget_refuses_a_count_past_a_float_typed():
+    """A file may declare 10^400 states: the product with the bytes each overflowed a float
+    (an OverflowError from the budget itself, found by the fuzz run); it is refused, typed."""
+    huge = 10**400
+    with pytest.raises(MemoryBudgetError, match=r"f: many widgets would take about more bytes "
+                                                r"than a float counts and inf s of work \(a "
+                                                r"401-digit number of widgets at 1024 bytes"):
+        Budget(10_240, 2.0).check("f", "many widgets", [Cost("widgets", huge, 1024, 1.0)])
+    with pytest.raises(MemoryBudgetError, match=r"a 401-digit number of bytes"):
+        Budget(10_240, 2.0).check("f", "many bytes", [Cost("bytes", huge, 1)])
+
+
 @pytest.mark.parametrize(("text", "message"), [
     ("a = [1,\n x]", r"c.toml:2:2: not valid TOML: Invalid value"),
     ("t = inf", r"c.toml:1:5: t = inf: expected a finite number"),

@@ -210,6 +210,9 @@ def test_memory_budget_refuses_before_allocating():
     with pytest.raises(MemoryBudgetError, match=r"x.pomdp: 10000000000000 states would "
                                                 r"take about .* GiB"):
         parse_pomdp("discount: 0.9\nstates: 10000000000000\n", "x.pomdp")  # before naming them
+    with pytest.raises(MemoryBudgetError, match=r"a 400-digit number of states"):
+        # found by the fuzz run: the budget's own product overflowed a float
+        parse_pomdp("discount: 0.99999\nvalues: cost\nstates: " + "9" * 400 + "\n", "x.pomdp")
     with pytest.raises(MemoryBudgetError, match=r"expanding the T entries to 4,000,000 numbers"):
         parse_pomdp("discount: 0.9\nstates: 2000\nactions: 1\nobservations: 1\n"
                     "T: 0 : * : * 0.5\n", memory_budget=10**8)

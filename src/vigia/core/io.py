@@ -85,8 +85,8 @@ class Budget:
     def check(self, source: str, what: str, costs: Sequence[Cost], hint: str = "") -> None:
         """Raise :class:`MemoryBudgetError` naming ``source`` and the numbers when ``costs``
         together pass the memory or the time budget; call it before allocating."""
-        memory = sum(c.count * c.bytes_each for c in costs)
-        seconds = sum(c.count * c.seconds_each for c in costs)
+        memory = sum(_times(c.count, c.bytes_each) for c in costs)
+        seconds = sum(_times(c.count, c.seconds_each) for c in costs)
         if memory <= self.bytes and seconds <= self.seconds:
             return
         shown = "; ".join(_item(c) for c in costs if c.count)
@@ -97,16 +97,31 @@ class Budget:
             "meant, raise the budget: VIGIA_MEMORY_BUDGET=BYTES, VIGIA_TIME_BUDGET=SECONDS)")
 
 
+def _times(count: int, each: float) -> float:
+    """``count * each``, infinite where ``count`` is past a float (a file may declare 10^400
+    states: that product overflowed)."""
+    try:
+        return float(count * each)
+    except OverflowError:
+        return math.inf
+
+
+def _count(n: int) -> str:
+    return f"{n:,}" if abs(n) < 10**30 else f"a {len(str(abs(n)))}-digit number of"
+
+
 def _item(cost: Cost) -> str:
     if cost.bytes_each == 1 and not cost.seconds_each:
-        return f"{cost.count:,} {cost.label}"
+        return f"{_count(cost.count)} {cost.label}"
     each = f"{cost.bytes_each:g} bytes"
     if cost.seconds_each:
         each += f" and {cost.seconds_each * 1e6:.3g} us"
-    return f"{cost.count:,} {cost.label} at {each} each"
+    return f"{_count(cost.count)} {cost.label} at {each} each"
 
 
 def _size(n: float) -> str:
+    if not math.isfinite(n):
+        return "more bytes than a float counts"
     for unit, scale in (("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if n >= scale:
             return f"{n / scale:.3g} {unit}"
