@@ -54,10 +54,12 @@ BATCH = 4096
 SINGLE_GOAL_US = 2.0
 BATCH_GOAL = 10_000_000
 BEGIN, END = "<!-- bench_belief: begin -->", "<!-- bench_belief: end -->"
-#: Seconds after a function's turn (see :func:`interleaved`), and after one that calls BLAS:
-#: OpenBLAS's threads keep spinning for a while after a call (about 0.1 s here: the FP batch
-#: after the KroneckerBlas one ran at half speed with a pause of 0.02 s).
-PAUSE, BLAS_PAUSE = 0.02, 0.25
+#: Seconds after a function's turn (see :func:`interleaved`), asleep; and after one that calls
+#: BLAS, busy: OpenBLAS's threads keep spinning for about 0.1 s after a call (the FP batch after
+#: the KroneckerBlas one ran at half speed with a pause of 0.02 s), and a core that slept 0.25 s
+#: to let them stop ran the next batch at 0.8x (a batch after 0.25 s asleep: 3.78 M/s, after
+#: 0.02 s: 4.69 M/s, both with the warm-up below), so this process waits them out awake.
+PAUSE, BLAS_SPIN = 0.02, 0.25
 #: Seconds a function runs untimed before its timed calls: a core that slept through a pause
 #: runs slowly for a while after it (here a batch after 0.25 s of sleep ran at half the rate of
 #: one after 0.02 s, with or without BLAS before it), which must not fall on whichever function
@@ -252,15 +254,20 @@ def interleaved(fns: dict[str, tuple[Callable[[], object], int]], repeat: int,
                 blas: frozenset[str] = frozenset()
                 ) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
     """Wall and CPU seconds per call of each ``(fn, number)``, the functions taking turns, so
-    that a load that comes and goes weighs on all of them alike; a pause after each (longer
-    after those named in ``blas``), so that the threads it left spinning have gone to sleep
-    and take nothing from the next."""
+    that a load that comes and goes weighs on all of them alike: after each a pause (after
+    those named in ``blas``, :data:`BLAS_SPIN` seconds awake, till the threads it left spinning
+    have stopped)."""
     found: dict[str, list[float]] = {name: [] for name in fns}
     cpu: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeat):
         for name, (fn, number) in fns.items():
             found[name] += per_call(fn, number, 1, cpu[name])
-            time.sleep(BLAS_PAUSE if name in blas else PAUSE)
+            if name in blas:
+                awake_until = time.perf_counter() + BLAS_SPIN
+                while time.perf_counter() < awake_until:
+                    pass
+            else:
+                time.sleep(PAUSE)
     return found, cpu
 
 
