@@ -205,22 +205,44 @@ def _flat(plans: list[list[Pass]] | list[list[Pass] | None]) -> tuple[list[Pass]
     return passes, np.cumsum([0] + [len(ps or []) for ps in plans])
 
 
+def _table(plans: list[list[Pass]] | list[list[Pass] | None], columns: np.ndarray,
+           num_observations: int, fields: int,
+           encode: Callable[[Pass, int, int], tuple[tuple[int, ...], np.ndarray, np.ndarray]]
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """The layout every kernel's table shares, as ``(ints, floats)``: ``ints`` = ``A, Z, S``,
+    the ``A + 1`` offsets into the passes, ``fields`` numbers per pass, then each pass's further
+    integers; ``floats`` = the observation columns ``(A * Z, S)``, then each pass's numbers.
+    ``encode(p, value_at, extra_at)`` gives a pass's row, further integers and numbers, given
+    where its numbers and further integers will start."""
+    A = len(plans)
+    passes, offsets = _flat(plans)
+    rows, extra, values = [], [], [columns.ravel()]
+    value_at, extra_at = columns.size, HEADER + A + 1 + fields * len(passes)
+    for p in passes:
+        row, more, numbers = encode(p, value_at, extra_at)
+        rows.append(row)
+        extra.append(more)
+        values.append(numbers)
+        value_at += len(numbers)
+        extra_at += len(more)
+    ints = np.concatenate([[A, num_observations, columns.shape[1]], offsets,
+                           np.array(rows, dtype=np.int64).reshape(-1), *extra]).astype(np.uint64)
+    return ints, np.concatenate(values)
+
+
 def pack(plans: list[list[Pass] | None], columns: np.ndarray, num_observations: int
          ) -> tuple[np.ndarray, np.ndarray]:
-    """The plans of every action and the observation columns as ``(ints, floats)``.
+    """The plans of every action and the observation columns as ``(ints, floats)``
+    (:func:`_table`).
 
     ``ints``: ``A, Z, S``; ``A + 1`` offsets into the passes (an action without a plan has
     none); per pass ``outer, k, inner, kind, first, end``; then the entries' ``l`` and ``j``.
     ``floats``: the columns ``(A * Z, S)``, then the entries' values ``f[l, j]`` (LAST passes:
     the dense factor row by row, so ``first..end`` are ``k * k`` values and no ``l, j``).
     """
-    A, S = len(plans), columns.shape[1]
-    passes, offsets = _flat(plans)
-    rows, lj, values = [], [], [columns.ravel()]
-    value_at = columns.size
-    lj_at = HEADER + A + 1 + PASS_FIELDS * len(passes)
-    for p in passes:
-        k = len(p.factor)
+
+    def encode(p: Pass, value_at: int, lj_at: int
+               ) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
         if p.kind == LAST:
             entries = p.factor.ravel()
             l = j = np.zeros(0, dtype=np.int64)  # the factor is dense, row by row
@@ -229,14 +251,10 @@ def pack(plans: list[list[Pass] | None], columns: np.ndarray, num_observations: 
             order = np.lexsort((l, j))  # by output index: each output's sum in one place
             l, j = l[order], j[order]
             entries = p.factor[l, j]
-        rows.append((p.outer, k, p.inner, p.kind, value_at, value_at + len(entries), lj_at))
-        lj.append(np.stack([l, j], axis=1).ravel())
-        values.append(entries)
-        value_at += len(entries)
-        lj_at += 2 * len(l)
-    ints = np.concatenate([[A, num_observations, S], offsets,
-                           np.array(rows, dtype=np.int64).ravel(), *lj]).astype(np.uint64)
-    return ints, np.concatenate(values)
+        row = (p.outer, len(p.factor), p.inner, p.kind, value_at, value_at + len(entries), lj_at)
+        return row, np.stack([l, j], axis=1).ravel(), entries
+
+    return _table(plans, columns, num_observations, PASS_FIELDS, encode)
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -689,7 +707,7 @@ def _xor_table(p: Pass) -> np.ndarray:
 def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: int
                 ) -> tuple[np.ndarray, np.ndarray]:
     """The vector kernel's table of every action's passes (:func:`vector_plan`) and the
-    observation columns, as ``(ints, floats)``.
+    observation columns, as ``(ints, floats)`` (:func:`_table`).
 
     ``ints``: ``A, Z, S``; ``A + 1`` offsets into the passes; per pass ``key, a, table``
     (:func:`vigia.belief._vector.vector_update`); then each block-sparse pass's ``S / 8 + 1``
@@ -697,12 +715,11 @@ def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: 
     tables: a mix pass's factor row by row, a xor pass's ``C`` (:func:`_xor_table`), a
     block-sparse pass's eight values per entry (row ``l``, register ``b``: ``M[l, 8b:8b + 8]``).
     """
-    A, S = len(plans), columns.shape[1]
-    passes, offsets = _flat(plans)
-    rows, extra, values = [], [], [columns.ravel()]
-    value_at = columns.size
-    extra_at = HEADER + A + 1 + VECTOR_FIELDS * len(passes)
-    for p in passes:
+    S = columns.shape[1]
+    none = np.zeros(0, dtype=np.int64)
+
+    def encode(p: Pass, value_at: int, extra_at: int
+               ) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
         k = len(p.factor)
         if p.kind == SPARSE:
             blocks = p.factor.reshape(S, S // VECTOR_LANES, VECTOR_LANES)
@@ -710,21 +727,13 @@ def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: 
             order = np.lexsort((l, b))  # by output register, rows ascending
             l, b = l[order], b[order]
             starts = np.searchsorted(b, np.arange(S // VECTOR_LANES + 1))
-            rows.append((BLOCK_SPARSE, extra_at, value_at))
-            extra += [starts, l]
-            table = blocks[l, b].ravel()
-            extra_at += len(starts) + len(l)
-        elif p.inner % VECTOR_LANES == 0:
-            rows.append((16 * k + VECTOR_LANES, p.inner, value_at))
-            table = p.factor.ravel()
-        else:
-            rows.append((16 * k + p.inner, p.inner, value_at))
-            table = _xor_table(p).ravel()
-        values.append(table)
-        value_at += len(table)
-    ints = np.concatenate([[A, num_observations, S], offsets,
-                           np.array(rows, dtype=np.int64).reshape(-1), *extra]).astype(np.uint64)
-    return ints, np.concatenate(values)
+            return ((BLOCK_SPARSE, extra_at, value_at), np.concatenate([starts, l]),
+                    blocks[l, b].ravel())
+        if p.inner % VECTOR_LANES == 0:
+            return (16 * k + VECTOR_LANES, p.inner, value_at), none, p.factor.ravel()
+        return (16 * k + p.inner, p.inner, value_at), none, _xor_table(p).ravel()
+
+    return _table(plans, columns, num_observations, VECTOR_FIELDS, encode)
 
 
 @numba.njit(cache=True, nogil=True)
