@@ -462,6 +462,13 @@ def test_the_c_kernel_names_the_argument_of_the_wrong_type_or_shape():
         _native.update_one(b, 0, 0, ints, floats, out[:64])
     with pytest.raises(TypeError, match="takes 6 arguments"):
         _native.update_one(b, 0, 0, ints, floats)
+    with pytest.raises(TypeError, match="takes 5 arguments"):
+        _native.posterior(b, 0, 0, ints)
+    with pytest.raises(TypeError, match="floats must be a C-contiguous 1-dimensional array of "
+                                        "float64"):
+        _native.posterior(b, 0, 0, ints, floats[::2])
+    with pytest.raises(TypeError, match="takes 8 arguments"):
+        _native.update_batch(b, 0, 0)
     # A belief it cannot read is no error here: -2, for the updater's checks to word.
     assert _native.update_one(b[::2], 0, 0, ints, floats, out) == -2.0
     assert _native.update_one(b, 7, 0, ints, floats, out) == -4.0
