@@ -3,7 +3,7 @@ PY ?= python3.11
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-$(STAMP): pyproject.toml setup.py src/vigia/belief/_native.c
+$(STAMP): pyproject.toml setup.py src/vigia/belief/_native.c src/vigia/belief/_native_kernel.h
 	$(PY) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q -e '.[all,test]'

@@ -8,6 +8,7 @@ from setuptools import Extension, setup
 setup(ext_modules=[Extension(
     "vigia.belief._native",
     ["src/vigia/belief/_native.c"],
+    depends=["src/vigia/belief/_native_kernel.h"],
     include_dirs=[numpy.get_include()],
     extra_compile_args=["-O3", "-std=gnu11", "-fopenmp", "-ffp-contract=fast", "-Wno-psabi"],
     extra_link_args=["-fopenmp"],

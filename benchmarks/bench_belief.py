@@ -1,25 +1,28 @@
 """Speed of the exact belief update (eq. 6) and of the decisors on the paper's robot model.
 
 Prints two tables. Beliefs: the single update (goal: median 2 us or less, the Python call
-included) and batched updates (goal: 10,000,000 beliefs/s or more at batch 4096 on two cores)
-of the C vector kernel (:mod:`vigia.belief._native`, where built: one belief at a time on
-whole 8-double AVX-512 registers), each with its ratio against a plain numpy baseline run in
-the same process (``x = b @ T[a] * O[a][:, z]``, ``x / x.sum()``, one belief at a time) and
-against the current kernel (the numba vector kernel, :mod:`vigia.belief._vector`, which runs
-the same tables and was the default before); beside them the batch on one thread, the tile
-kernel and ``update_one`` (before the vector kernels), the passes kernel (before the tile
-kernel) and the previous :class:`KroneckerBlas` kernel (one Kronecker split ``kron(F, G)`` of
-each ``T[a]`` as two numpy/BLAS products per action group, then a compiled observe-and-normalize
-pass), all run turn by turn so that load weighs on all alike. The batch holds beliefs, actions
-and observations as they occur: robot episodes run under MLS, half from the nominal state, half
-from a random one. A second batch is all FP (the action with 16 observations). The ceiling rows
-are the machine's measured peaks: bare loops of independent multiply-adds in registers, on one
-thread and on two, of 4 doubles a vector (what numba makes of plain code on this CPU) and of 8
-(AVX-512, as the vector kernels), with the FP batch's rate at each given its lane multiply-adds
-per belief; and a copy of the batch (its 4 MB read, 4 MB written, as every update of it must)
-on one thread and on two, in beliefs per second. Decisors: ``decide_batch`` on 10,000 beliefs,
-against the same decisor's ``decide`` one belief at a time. The belief table is written into
-``--doc`` between the ``bench_belief`` markers.
+included) and batched updates (goal: 10,000,000 beliefs/s or more at batch 4096 on two cores) of
+the C vector kernel (:mod:`vigia.belief._native`, where built: one belief at a time on whole
+machine registers, 8 doubles with AVX-512, 4 with AVX2), each with its ratio against a plain
+numpy baseline run in the same process (``x = b @ T[a] * O[a][:, z]``, ``x / x.sum()``, one
+belief at a time) and against the current kernel (the numba vector kernel,
+:mod:`vigia.belief._vector`, which runs the same tables and was the default before); beside them
+the batch on one thread, the tile kernel and ``update_one`` (before the vector kernels), the
+passes kernel (before the tile kernel) and the previous :class:`KroneckerBlas` kernel (one
+Kronecker split ``kron(F, G)`` of each ``T[a]`` as two numpy/BLAS products per action group,
+then a compiled observe-and-normalize pass), all run turn by turn so that load weighs on all
+alike. The batch holds beliefs, actions and observations as they occur: robot episodes run under
+MLS, half from the nominal state, half from a random one. A second batch is all FP (the action
+with 16 observations). The ceiling rows are the machine's measured peaks: bare loops of
+independent multiply-adds in registers (as many chains as the registers hold: :data:`CHAINS`),
+on one thread and on two, of 4 doubles a vector (an AVX2 register) and of 8 (an AVX-512 one, the
+vector kernels' unit; two AVX2 registers), with the FP batch's rate at each given its lane
+multiply-adds per belief; and a copy of the batch (its 4 MB read, 4 MB written, as every update
+of it must) on one thread and on two, in beliefs per second; they take their turns with the
+kernels (measured after them, minutes later, the multiply-add loop once came out at 0.6x its rate
+in the runs before and after). Decisors: ``decide_batch`` on
+10,000 beliefs, against the same decisor's ``decide`` one belief at a time. The belief table is
+written into ``--doc`` between the ``bench_belief`` markers.
 
     .venv/bin/python benchmarks/bench_belief.py [--doc docs/decisors.md] [--repeat 15]
 """
@@ -33,6 +36,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import llvmlite.binding as llvm
 import numba
 import numpy as np
 from doctable import write_between
@@ -42,7 +46,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from vigia.belief import BeliefUpdater, kronecker_factors
-from vigia.belief._vector import _fma as fma
+from vigia.belief.exact import NATIVE_ISA
 from vigia.belief.kernel import SPARSE
 from vigia.decision import STRATEGIES, make_decisor, solved_decisor
 from vigia.formats import load_model
@@ -65,83 +69,54 @@ PAUSE, BLAS_SPIN = 0.02, 0.25
 #: one after 0.02 s, with or without BLAS before it), which must not fall on whichever function
 #: comes first after the pause.
 WARM = 0.05
-#: Multiply-adds per round of the ceiling loop (16 independent chains of 4 doubles).
-CEILING_WIDTH = 64
+#: Whether this CPU has AVX-512 (32 registers of 8 doubles; else AVX2: 16 of 4).
+AVX512 = bool(llvm.get_host_cpu_features().get("avx512f", False))
+#: Independent chains of the ceiling loops, per vector width: as many as the registers hold
+#: beside the loop's two constants (an 8-double vector is two AVX2 registers). With more, the
+#: chains spill to memory: 16 chains of 4 and 12 of 8 ran at half the rate of 12 and 6 on an
+#: AVX2 CPU (10.1 against 20.7 G/s, 9.8 against 20.0).
+CHAINS = {4: 12, 8: 12 if AVX512 else 6}
 
 
-@numba.njit(cache=True, nogil=True, fastmath={"contract"})
-def _fma_chains(rounds, seed):  # pragma: no cover (compiled)
-    acc = seed.copy()
-    for _ in range(rounds):
-        for q in range(CEILING_WIDTH):
-            acc[q] = acc[q] * 0.9999999 + 1e-9
-    return acc.sum()
+def _fma_loop(width: int) -> Callable[[int, int], float]:
+    """A bare loop on ``threads`` threads, each ``rounds`` rounds of one multiply-add on each
+    of ``CHAINS[width]`` vectors of ``width`` doubles, written in LLVM IR so that the chains are
+    exactly these registers (numba's plain loop over 64 numbers ran at half this rate on AVX2)."""
+
+    @intrinsic
+    def rounds_of(typingctx, rounds):
+        sig = types.float64(rounds)
+
+        def codegen(context, builder, sig, args):
+            vec = ir.VectorType(ir.DoubleType(), width)
+            fn = ir.Function(builder.module, ir.FunctionType(vec, [vec] * 3),
+                             f"llvm.fma.v{width}f64")
+            chains = [cgutils.alloca_once_value(builder, ir.Constant(vec, [1.0 + i / 64] * width))
+                      for i in range(CHAINS[width])]
+            m, c = ir.Constant(vec, [0.9999999] * width), ir.Constant(vec, [1e-9] * width)
+            with cgutils.for_range(builder, args[0]):
+                for chain in chains:
+                    builder.store(builder.call(fn, [builder.load(chain), m, c]), chain)
+            total = builder.load(chains[0])
+            for chain in chains[1:]:
+                total = builder.fadd(total, builder.load(chain))
+            return builder.extract_element(total, ir.Constant(ir.IntType(32), 0))
+
+        return sig, codegen
+
+    @numba.njit(nogil=True, parallel=True)
+    def loop(rounds, threads):  # pragma: no cover (compiled)
+        total = 0.0
+        for _ in numba.prange(threads):
+            total += rounds_of(rounds)
+        return total
+
+    return loop
 
 
-@numba.njit(cache=True, nogil=True, parallel=True, fastmath={"contract"})
-def _fma_chains_parallel(rounds, seed, threads):  # pragma: no cover (compiled)
-    total = 0.0
-    for _ in numba.prange(threads):
-        total += _fma_chains(rounds, seed)
-    return total
-
-
-#: Registers of eight doubles in the 512-bit ceiling loop (independent chains).
-WIDE_CHAINS = 12
-
-
-@intrinsic
-def _fma512_rounds(typingctx, rounds):
-    """``rounds`` rounds of one multiply-add on each of ``WIDE_CHAINS`` vectors of eight
-    doubles (the vector kernel's registers); their sum."""
-    sig = types.float64(rounds)
-
-    def codegen(context, builder, sig, args):
-        vec = ir.VectorType(ir.DoubleType(), 8)
-        chains = [cgutils.alloca_once_value(builder, ir.Constant(vec, [1.0 + i / 64] * 8))
-                  for i in range(WIDE_CHAINS)]
-        m, c = ir.Constant(vec, [0.9999999] * 8), ir.Constant(vec, [1e-9] * 8)
-        with cgutils.for_range(builder, args[0]):
-            for chain in chains:
-                builder.store(fma(builder, builder.load(chain), m, c), chain)
-        total = builder.load(chains[0])
-        for chain in chains[1:]:
-            total = builder.fadd(total, builder.load(chain))
-        return builder.extract_element(total, ir.Constant(ir.IntType(32), 0))
-
-    return sig, codegen
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _fma512_parallel(rounds, threads):  # pragma: no cover (compiled)
-    total = 0.0
-    for _ in numba.prange(threads):
-        total += _fma512_rounds(rounds)
-    return total
-
-
-def fma_ceiling(threads: int, wide: bool, rounds: int = 1_000_000) -> tuple[float, float]:
-    """Lane multiply-adds per wall second and per CPU second of the process of a bare loop on
-    ``threads`` threads: :func:`_fma_chains` (what numba makes of plain code: 4 doubles per
-    vector here) or, ``wide``, :func:`_fma512_rounds`; the best of three runs each."""
-    seed = np.ones(CEILING_WIDTH)
-    width = 8 * WIDE_CHAINS if wide else CEILING_WIDTH
-
-    def run(n: int) -> None:
-        if wide:
-            _fma512_parallel(n, threads)
-        else:
-            _fma_chains_parallel(n, seed, threads)
-
-    run(10)
-    wall = cpu = 0.0
-    for _ in range(3):
-        began, began_cpu = time.perf_counter(), time.process_time()
-        run(rounds)
-        work = threads * rounds * width
-        wall = max(wall, work / (time.perf_counter() - began))
-        cpu = max(cpu, work / (time.process_time() - began_cpu))
-    return wall, cpu
+FMA_LOOPS = {width: _fma_loop(width) for width in CHAINS}
+#: Rounds of a ceiling loop per call (about a millisecond).
+CEILING_ROUNDS = 500_000
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
@@ -150,20 +125,6 @@ def _copy_rows(src, dst, chunks):  # pragma: no cover (compiled)
     for c in numba.prange(chunks):
         for i in range(c * B // chunks, (c + 1) * B // chunks):
             dst[i, :] = src[i, :]
-
-
-def copy_ceiling(beliefs: np.ndarray, threads: int, repeat: int = 30) -> float:
-    """Beliefs per wall second of copying the batch into a second array on ``threads``
-    threads (the best of ``repeat``): the memory traffic every batched update has, alone."""
-    out = np.empty_like(beliefs)
-    before = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        _copy_rows(beliefs, out, 8 * threads)
-        best = min(per_call(lambda: _copy_rows(beliefs, out, 8 * threads), 10, repeat))
-    finally:
-        numba.set_num_threads(before)
-    return len(beliefs) / best
 
 
 def multiply_adds(updater: BeliefUpdater, a: int) -> int:
@@ -315,7 +276,8 @@ def main() -> None:
     passes = BeliefUpdater(model)
     passes._use_kernel("tile")
     passes._tiles = None  # the passes kernel: batches before the tile kernel
-    kernel_name = "C kernel" if updater._native else "numba vector kernel (no C kernel here)"
+    kernel_name = (f"C kernel, {NATIVE_ISA.upper().replace('AVX512', 'AVX-512')}"
+                   if updater._native else "numba vector kernel (no C kernel here)")
     T = [model.dense_T(a) for a in range(model.num_actions)]
     O = [model.dense_O(a) for a in range(model.num_actions)]
 
@@ -377,12 +339,18 @@ def main() -> None:
             fns[f"{label} {name}"] = (
                 lambda kernel=kernel, acts=acts, obs=obs: kernel.update_batch(beliefs, acts, obs),
                 10)
-    per = {name: 1 if "single" in name else 256 if name == "numpy loop" else BATCH
-           for name in fns}
+    copy_out = np.empty_like(beliefs)
+    for n in (1, 2):  # the machine's ceilings, in the same turns (their units: see below)
+        for width, loop in FMA_LOOPS.items():
+            fns[f"fma{width} {n}"] = (lambda loop=loop, n=n: loop(CEILING_ROUNDS, n), 5)
+        fns[f"copy {n}"] = ((lambda: _copy_rows(beliefs, copy_out, 16)) if n > 1 else
+                            one_thread(lambda: _copy_rows(beliefs, copy_out, 8)), 10)
+    for loop in FMA_LOOPS.values():
+        loop(10, 1)  # compiled before the turns
+    per = {name: 1 if "single" in name or name.startswith("fma") else
+           256 if name == "numpy loop" else BATCH for name in fns}
     times, cpu = interleaved(fns, repeat=args.repeat, blas=frozenset(
         name for name in fns if name.split()[0] in ("numpy", "passes", "old")))
-    ceiling = {(n, wide): fma_ceiling(n, wide) for wide in (False, True) for n in (1, 2)}
-    copying = {n: copy_ceiling(beliefs, n) for n in (1, 2)}
     load_after = os.getloadavg()[0]
     median = {k: statistics.median(v) / per[k] for k, v in times.items()}
     best = {k: min(v) / per[k] for k, v in times.items()}
@@ -421,12 +389,15 @@ def main() -> None:
                      f"{median_cpu[key] * 1e6:.3f} us | {1 / median[key]:,.0f}/s | "
                      f"{median[base] / median[key]:.2f}x | {vs_current} | {goal} |")
     fma = multiply_adds(updater, 0)
-    for (n, wide), (wall, per_cpu) in ceiling.items():
-        lines.append(f"| ceiling: bare multiply-add loop, {'8' if wide else '4'} doubles a "
+    for n, width in ((n, width) for width in FMA_LOOPS for n in (1, 2)):
+        work = n * CEILING_ROUNDS * width * CHAINS[width]
+        wall, per_cpu = work / median[f"fma{width} {n}"], work / median_cpu[f"fma{width} {n}"]
+        lines.append(f"| ceiling: bare multiply-add loop, {width} doubles a "
                      f"vector, {n} thread{'s' * (n > 1)} | {wall / 1e9:.1f} G/s | | "
                      f"{per_cpu / 1e9:.1f} G per CPU s | FP at that rate: {wall / fma:,.0f}/s | "
                      f"| | FP batch: {fma / median_cpu['FP'] / per_cpu:.0%} of it per CPU s |")
-    for n, rate in copying.items():
+    for n in (1, 2):
+        rate = 1 / median[f"copy {n}"]
         lines.append(f"| ceiling: copying the batch (4 MB read, 4 MB written), {n} "
                      f"thread{'s' * (n > 1)} | {1e6 / rate:.3f} us | | | {rate:,.0f}/s | | | "
                      f"occurring mix: {median['mix'] * rate:.1f}x its time |")

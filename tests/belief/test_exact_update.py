@@ -419,10 +419,11 @@ def test_a_kernels_parallel_and_serial_compilations_keep_apart_in_the_cache():
         assert serial.py_func.__code__.co_code == parallel.py_func.__code__.co_code
 
 
-def test_the_c_kernel_is_built_where_a_compiler_and_avx512_are():
+def test_the_c_kernel_is_built_where_a_compiler_and_avx2_or_avx512_are():
     """The C kernel is an optional extension (an install without a C compiler still works): on
-    a Linux machine with a compiler and an AVX-512 CPU, as CI's, it must have been built and
-    must run, so that no test of it is skipped unnoticed."""
+    a Linux machine with a compiler and a CPU with FMA and AVX2 or AVX-512, as CI's, it must
+    have been built and must run the widest of the two, so that no test of it is skipped
+    unnoticed."""
     import shutil
     from pathlib import Path
 
@@ -430,9 +431,13 @@ def test_the_c_kernel_is_built_where_a_compiler_and_avx512_are():
     if not cpuinfo.is_file() or shutil.which("cc") is None:
         pytest.skip("not a Linux machine with a C compiler")
     flags = cpuinfo.read_text().split()
-    if "avx512f" not in flags or "fma" not in flags:
-        pytest.skip("the CPU lacks AVX-512F or FMA")
+    if "fma" not in flags or not {"avx2", "avx512f"} & set(flags):
+        pytest.skip("the CPU lacks FMA, or both AVX2 and AVX-512F")
     assert exact.NATIVE, "vigia.belief._native was not built: reinstall (pip install -e .)"
+    from vigia.belief import _native
+
+    widest = "avx512" if "avx512f" in flags else "avx2"
+    assert widest == _native.ISA
     assert BeliefUpdater(_robot())._native
 
 

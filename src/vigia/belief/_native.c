@@ -1,13 +1,15 @@
-/* The vector kernel of vigia's exact belief update (eq. 6), in C, for CPUs with AVX-512.
+/* The vector kernel of vigia's exact belief update (eq. 6), in C, for CPUs with AVX-512 or AVX2.
 
    It runs the table of vigia.belief.kernel.pack_vector, as the numba vector kernel
    (vigia.belief._vector) does on every CPU: per action its passes (Kronecker factors of the
    transition, or a block-sparse matrix), then the observation's column and the normalization,
-   one belief at a time on vectors of eight doubles (GCC's vector extension, one AVX-512
-   register each). The table's layout and the passes' shapes are documented there; this file
-   only runs them, faster: the belief's check in four running sums, the product with the
-   observation kept in the work space and written once, no numba boxing of a single update's
-   arguments (posterior() checks them and allocates the result itself).
+   one belief at a time on machine vectors (GCC's vector extension: eight doubles, one AVX-512
+   register, or four, one AVX2 register; the kernel is in _native_kernel.h, compiled once for
+   each, and the module runs the widest the CPU has, ISA names it). The table's layout and the
+   passes' shapes are documented there; this file only runs them, faster: the belief's check in
+   four running sums, the observation's column multiplied into the last pass's output as it is
+   stored, no numba boxing of a single update's arguments (posterior() checks them and
+   allocates the result itself).
 
    Python entry points (vigia.belief.exact.BeliefUpdater calls them where available() is true):
      posterior(belief, a, z, ints, floats) -> ndarray or None
@@ -37,6 +39,7 @@
 #include <pthread.h>
 #endif
 
+/* Doubles in a block of the table (vigia.belief._vector.LANES), whatever the register width. */
 #define LANES 8
 /* States up to which the work space lives on the stack (16 KB). */
 #define STACK_STATES 1024
@@ -52,214 +55,8 @@
 #define HEADER 3
 #define FIELDS 3
 
-typedef double v8 __attribute__((vector_size(64)));
-typedef double v8u __attribute__((vector_size(64), aligned(8)));
-typedef int64_t m8 __attribute__((vector_size(64)));
-
 #define INLINE static inline __attribute__((always_inline))
 #define KERNEL __attribute__((noinline))
-
-/* The kernel is compiled for AVX-512 (the Python side below for the baseline CPU, which
-   calls it only where the CPU has AVX-512: see available()). */
-#pragma GCC push_options
-#pragma GCC target("avx512f,fma")
-
-INLINE v8 load(const double *p) { return *(const v8u *)p; }
-INLINE void store(double *p, v8 v) { *(v8u *)p = v; }
-INLINE v8 splat(double x) { return (v8){x, x, x, x, x, x, x, x}; }
-
-/* The lanes of x in the order w ^ xor (xor 0..7, a constant once inlined). */
-INLINE v8 permute(v8 x, int xor)
-{
-    switch (xor) {
-    case 1: return __builtin_shuffle(x, (m8){1, 0, 3, 2, 5, 4, 7, 6});
-    case 2: return __builtin_shuffle(x, (m8){2, 3, 0, 1, 6, 7, 4, 5});
-    case 3: return __builtin_shuffle(x, (m8){3, 2, 1, 0, 7, 6, 5, 4});
-    case 4: return __builtin_shuffle(x, (m8){4, 5, 6, 7, 0, 1, 2, 3});
-    case 5: return __builtin_shuffle(x, (m8){5, 4, 7, 6, 1, 0, 3, 2});
-    case 6: return __builtin_shuffle(x, (m8){6, 7, 4, 5, 2, 3, 0, 1});
-    case 7: return __builtin_shuffle(x, (m8){7, 6, 5, 4, 3, 2, 1, 0});
-    default: return x;
-    }
-}
-
-INLINE double lanes_sum(v8 v)
-{
-    v = v + permute(v, 4);
-    v = v + permute(v, 2);
-    v = v + permute(v, 1);
-    return v[0];
-}
-
-/* A xor pass: inner 1, 2 or 4 and k 2, 4 or 8. In a block of max(8, k inner) numbers,
-   y[s] = sum_t C_t[s] x[s ^ t inner], C (k x registers x 8) from the table. */
-INLINE void xor_pass(double *restrict dst, const double *restrict src,
-                     const double *restrict C, size_t S, const int k, const int inner)
-{
-    const int registers = k * inner / LANES > 1 ? k * inner / LANES : 1;
-    v8 c[8][4];
-    for (int t = 0; t < k; t++)
-        for (int r = 0; r < registers; r++)
-            c[t][r] = load(C + (size_t)(t * registers + r) * LANES);
-    for (size_t b = 0; b < S; b += (size_t)LANES * registers) {
-        v8 x[4], y[4];
-        for (int r = 0; r < registers; r++)
-            x[r] = load(src + b + (size_t)LANES * r);
-        for (int r = 0; r < registers; r++) {
-            v8 acc = c[0][r] * x[r];
-            for (int t = 1; t < k; t++) {
-                const int shift = t * inner;
-                acc += c[t][r] * permute(x[r ^ (shift / LANES)], shift % LANES);
-            }
-            y[r] = acc;
-        }
-        for (int r = 0; r < registers; r++)
-            store(dst + b + (size_t)LANES * r, y[r]);
-    }
-}
-
-/* A mix pass: inner a multiple of 8; rows of 8 numbers k apart by inner, combined with the
-   factor f (k x k, row by row) broadcast. */
-INLINE void mix_pass(double *restrict dst, const double *restrict src,
-                     const double *restrict f, size_t S, const int k, size_t inner)
-{
-    v8 m[8][8];
-    for (int l = 0; l < k; l++)
-        for (int j = 0; j < k; j++)
-            m[l][j] = splat(f[l * k + j]);
-    const size_t span = inner * (size_t)k;
-    for (size_t base = 0; base < S; base += span)
-        for (size_t c = 0; c < inner; c += LANES) {
-            const double *x0 = src + base + c;
-            double *y0 = dst + base + c;
-            v8 x[8];
-            for (int l = 0; l < k; l++)
-                x[l] = load(x0 + inner * l);
-            for (int j = 0; j < k; j++) {
-                v8 acc = m[0][j] * x[0];
-                for (int l = 1; l < k; l++)
-                    acc += m[l][j] * x[l];
-                store(y0 + inner * j, acc);
-            }
-        }
-}
-
-/* A block-sparse pass: per output register b the sum of x[l] M[l, 8b:8b + 8] over its
-   entries, starts[b]..starts[b + 1] (rows after the S / 8 + 1 starts; values 8 per entry). */
-INLINE void block_sparse_pass(double *restrict dst, const double *restrict src,
-                              const uint64_t *restrict starts, const double *restrict values,
-                              size_t S)
-{
-    const size_t registers = S / LANES;
-    const uint64_t *rows = starts + registers + 1;
-    for (size_t b = 0; b < registers; b++) {
-        v8 acc = splat(0.0);
-        for (uint64_t e = starts[b]; e < starts[b + 1]; e++)
-            acc += splat(src[rows[e]]) * load(values + LANES * e);
-        store(dst + LANES * b, acc);
-    }
-}
-
-INLINE void run_pass(double *restrict dst, const double *restrict src,
-                     const uint64_t *restrict ints, const double *restrict floats,
-                     const uint64_t *row, size_t S)
-{
-    const uint64_t key = row[0], a = row[1];
-    const double *table = floats + row[2];
-    switch (key) {
-#define XOR(k, inner) case 16 * k + inner: xor_pass(dst, src, table, S, k, inner); break;
-    XOR_SHAPES(XOR)
-#undef XOR
-#define MIX(k) case 16 * k + LANES: mix_pass(dst, src, table, S, k, a); break;
-    MIX_SIZES(MIX)
-#undef MIX
-    case BLOCK_SPARSE: block_sparse_pass(dst, src, ints + a, table, S); break;
-    default: break;
-    }
-}
-
-/* Whether src[0:S] is a distribution: no entry negative, the sum within BELIEF_TOLERANCE of
-   1 (a NaN or infinite entry makes the sum NaN or infinite, which fails). Four running sums
-   and a mask of the negative lanes: no chain of dependent operations longer than S / 32. */
-INLINE int is_distribution(const double *restrict src, size_t S)
-{
-    v8 s0 = splat(0.0), s1 = splat(0.0), s2 = splat(0.0), s3 = splat(0.0);
-    m8 negative = {0};
-    size_t i = 0;
-    for (; i + 4 * LANES <= S; i += 4 * LANES) {
-        const v8 a = load(src + i), b = load(src + i + LANES), c = load(src + i + 2 * LANES),
-                 d = load(src + i + 3 * LANES);
-        s0 += a;
-        s1 += b;
-        s2 += c;
-        s3 += d;
-        negative |= (a < splat(0.0)) | (b < splat(0.0)) | (c < splat(0.0)) | (d < splat(0.0));
-    }
-    for (; i < S; i += LANES) {
-        const v8 a = load(src + i);
-        s0 += a;
-        negative |= a < splat(0.0);
-    }
-    negative |= (m8)permute((v8)negative, 4);
-    negative |= (m8)permute((v8)negative, 2);
-    negative |= (m8)permute((v8)negative, 1);
-    return !negative[0] && fabs(lanes_sum((s0 + s1) + (s2 + s3)) - 1.0) <= BELIEF_TOLERANCE;
-}
-
-/* Eq. 6 for src under a, z into out with work (2 S numbers, 64-byte aligned): the action's
-   passes, then the product with the observation's column (in work), divided by its sum into
-   out where that sum is positive and finite (else out is the product); the sum. (Writing
-   out past the cache, with streaming stores, made batches slower: the batch's rows fit the
-   last-level cache.) */
-INLINE double update(const double *restrict src, uint64_t a, uint64_t z,
-                     const uint64_t *restrict ints, const double *restrict floats,
-                     double *restrict work, double *restrict out)
-{
-    const uint64_t A = ints[0], Z = ints[1], S = ints[2];
-    const uint64_t first = ints[HEADER + a], end = ints[HEADER + a + 1];
-    const uint64_t *rows = ints + HEADER + A + 1;
-    const double *x = src;
-    double *y = work;
-    for (uint64_t p = first; p < end; p++) {
-        run_pass(y, x, ints, floats, rows + FIELDS * p, S);
-        x = y;
-        y = y == work ? work + S : work;
-    }
-    const double *column = floats + (a * Z + z) * S;
-    v8 s0 = splat(0.0), s1 = splat(0.0);
-    size_t i = 0;
-    for (; i + 2 * LANES <= S; i += 2 * LANES) {
-        const v8 u = load(x + i) * load(column + i);
-        const v8 v = load(x + i + LANES) * load(column + i + LANES);
-        store(y + i, u);
-        store(y + i + LANES, v);
-        s0 += u;
-        s1 += v;
-    }
-    for (; i < S; i += LANES) {
-        const v8 u = load(x + i) * load(column + i);
-        store(y + i, u);
-        s0 += u;
-    }
-    const double total = lanes_sum(s0 + s1);
-    const v8 scale = splat(total > 0.0 && total < INFINITY ? 1.0 / total : 1.0);
-    for (i = 0; i < S; i += LANES)
-        store(out + i, load(y + i) * scale);
-    return total;
-}
-
-/* One belief with work (2 S numbers, 64-byte aligned): the status's value as a number (see
-   the file's comment). */
-INLINE double one_belief(const double *src, int64_t a, int64_t z, const uint64_t *ints,
-                         const double *floats, double *work, double *out)
-{
-    const uint64_t A = ints[0], Z = ints[1], S = ints[2];
-    if (a < 0 || (uint64_t)a >= A || z < 0 || (uint64_t)z >= Z)
-        return -4.0;
-    if (!is_distribution(src, S))
-        return -2.0;
-    return update(src, (uint64_t)a, (uint64_t)z, ints, floats, work, out);
-}
 
 /* Work space for S states: on the stack (for S up to STACK_STATES) or the heap. */
 #define WITH_WORK(S, work, body)                                                            \
@@ -276,31 +73,37 @@ INLINE double one_belief(const double *src, int64_t a, int64_t z, const uint64_t
         }                                                                                   \
     } while (0)
 
-KERNEL static double one(const double *src, int64_t a, int64_t z, const uint64_t *ints,
-                         const double *floats, double *out)
-{
-    double total = NAN; /* stays NaN where no work space could be had */
-    WITH_WORK(ints[2], work, total = one_belief(src, a, z, ints, floats, work, out));
-    return total;
-}
-
-/* Rows first..end of a batch; status as the file's comment says (1 where no work space could
-   be had). */
-KERNEL static void rows(const double *src, const int64_t *actions, const int64_t *observations,
-                        const uint64_t *ints, const double *floats, double *out,
-                        int64_t *status, size_t first, size_t end)
-{
-    const uint64_t S = ints[2];
-    for (size_t i = first; i < end; i++)
-        status[i] = 1;
-    WITH_WORK(S, work, for (size_t i = first; i < end; i++) {
-        const double total = one_belief(src + i * S, actions[i], observations[i], ints, floats,
-                                        work, out + i * S);
-        status[i] = total == -4.0 ? 4 : total == -2.0 ? 2 : total > 0.0 && total < INFINITY ? 0 : 1;
-    });
-}
-
+/* The kernel twice, for AVX-512 (8 doubles a register) and for AVX2 (4), each compiled for
+   its instruction set (the Python side below for the baseline CPU): one_avx512, rows_avx512,
+   one_avx2, rows_avx2. PyInit__native picks the widest the CPU runs (see available()). */
+#pragma GCC push_options
+#pragma GCC target("avx512f,fma")
+#define WIDTH 8
+#define ISA avx512
+#include "_native_kernel.h"
+#undef WIDTH
+#undef ISA
 #pragma GCC pop_options
+
+#pragma GCC push_options
+#pragma GCC target("avx2,fma")
+#define WIDTH 4
+#define ISA avx2
+#include "_native_kernel.h"
+#undef WIDTH
+#undef ISA
+#pragma GCC pop_options
+
+typedef double (*one_kernel)(const double *, int64_t, int64_t, const uint64_t *,
+                             const double *, double *);
+typedef void (*rows_kernel)(const double *, const int64_t *, const int64_t *,
+                            const uint64_t *, const double *, double *, int64_t *, size_t,
+                            size_t);
+/* The kernel this CPU runs, set by PyInit__native (NULL where it has neither AVX-512 nor AVX2
+   with FMA: available() is then false and nothing calls them), and its name. */
+static one_kernel one;
+static rows_kernel rows;
+static const char *isa = "";
 
 /* -- the Python side ----------------------------------------------------------------------- */
 
@@ -483,8 +286,7 @@ static PyObject *available(PyObject *self, PyObject *unused)
 {
     (void)self;
     (void)unused;
-    __builtin_cpu_init();
-    return PyBool_FromLong(__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("fma"));
+    return PyBool_FromLong(one != NULL);
 }
 
 static PyMethodDef methods[] = {
@@ -496,7 +298,7 @@ static PyMethodDef methods[] = {
      "update_batch(beliefs, actions, observations, ints, floats, out, status, threads)."},
     {"keys", keys, METH_NOARGS, "keys() -> tuple: the pass keys this kernel has code for."},
     {"available", available, METH_NOARGS,
-     "available() -> bool: whether this CPU runs the kernel (it has AVX-512F and FMA)."},
+     "available() -> bool: whether this CPU runs the kernel (it has AVX-512F, or AVX2, with FMA)."},
     {NULL, NULL, 0, NULL},
 };
 
@@ -509,6 +311,16 @@ static struct PyModuleDef module = {
 PyMODINIT_FUNC PyInit__native(void)
 {
     import_array();
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("fma") && __builtin_cpu_supports("avx512f")) {
+        one = one_avx512;
+        rows = rows_avx512;
+        isa = "avx512";
+    } else if (__builtin_cpu_supports("fma") && __builtin_cpu_supports("avx2")) {
+        one = one_avx2;
+        rows = rows_avx2;
+        isa = "avx2";
+    }
     PyObject *m = PyModule_Create(&module);
     if (m == NULL)
         return NULL;
@@ -517,7 +329,8 @@ PyMODINIT_FUNC PyInit__native(void)
         || PyModule_AddIntConstant(m, "FIELDS", FIELDS)
         || PyModule_AddIntConstant(m, "BLOCK_SPARSE", BLOCK_SPARSE)
         || PyModule_AddIntConstant(m, "STACK_STATES", STACK_STATES)
-        || PyModule_AddObject(m, "BELIEF_TOLERANCE", PyFloat_FromDouble(BELIEF_TOLERANCE))) {
+        || PyModule_AddObject(m, "BELIEF_TOLERANCE", PyFloat_FromDouble(BELIEF_TOLERANCE))
+        || PyModule_AddStringConstant(m, "ISA", isa)) {
         Py_DECREF(m);
         return NULL;
     }

@@ -12,6 +12,7 @@ def update_batch(beliefs: np.ndarray, actions: np.ndarray, observations: np.ndar
                  threads: int, /) -> None: ...
 
 LANES: int
+ISA: str
 HEADER: int
 FIELDS: int
 BLOCK_SPARSE: int

@@ -54,9 +54,11 @@ try:  # the C vector kernel, built at install where a C compiler is (setup.py)
 except ImportError:  # pragma: no cover (an install without a C compiler)
     _native = None
 
-#: Whether the C vector kernel runs here (built, and the CPU has AVX-512 and FMA); where not,
-#: the numba vector kernel runs the same tables.
+#: Whether the C vector kernel runs here (built, and the CPU has FMA and AVX-512 or AVX2);
+#: where not, the numba vector kernel runs the same tables.
 NATIVE: bool = _native is not None and bool(_native.available())
+#: The instruction set the C kernel runs on here ("avx512" or "avx2"; "" where not NATIVE).
+NATIVE_ISA: str = _native.ISA if NATIVE else ""
 
 __all__ = ["BeliefUpdater", "ImpossibleObservationWarning", "OnImpossible", "as_beliefs",
            "describe_belief", "kronecker_factors"]
@@ -190,7 +192,8 @@ class BeliefUpdater:
         benchmarks/bench_belief.py compares the three."""
         if kernel == "native" and not NATIVE:
             raise VigiaError("the C belief kernel is not available here (vigia.belief._native "
-                             "was not built, or the CPU lacks AVX-512): use 'vector'")
+                             "was not built, or the CPU lacks FMA with AVX2 or AVX-512): use "
+                             "'vector'")
         self._vector = self._packed_vector if kernel != "tile" else None
         self._native = kernel == "native" and self._vector is not None
         S = self.num_states
