@@ -19,10 +19,10 @@ on one thread and on two, of 4 doubles a vector (an AVX2 register) and of 8 (an 
 vector kernels' unit; two AVX2 registers), with the FP batch's rate at each given its lane
 multiply-adds per belief; and a copy of the batch (its 4 MB read, 4 MB written, as every update
 of it must) on one thread and on two, in beliefs per second; they take their turns with the
-kernels (measured after them, minutes later, the multiply-add loop once came out at 0.6x its rate
-in the runs before and after). Decisors: ``decide_batch`` on
-10,000 beliefs, against the same decisor's ``decide`` one belief at a time. The belief table is
-written into ``--doc`` between the ``bench_belief`` markers.
+kernels (measured after them, minutes later, the multiply-add loop once came out at 0.6x its
+rate in the runs before and after). Decisors: ``decide_batch`` on 10,000 beliefs, against the
+same decisor's ``decide`` one belief at a time. The belief table is written into ``--doc``
+between the ``bench_belief`` markers.
 
     .venv/bin/python benchmarks/bench_belief.py [--doc docs/decisors.md] [--repeat 15]
 """
