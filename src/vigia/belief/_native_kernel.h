@@ -69,7 +69,7 @@ INLINE double lanes_sum(vec v)
 /* v into dst + at; in an update's last pass (column not NULL, a constant once inlined) first
    multiplied by the observation's column there and added to sums[i] (i 0 or 1, a constant
    once inlined: two running sums for the normalization). The product written once, where a
-   loop of its own after the pass read and wrote the whole belief again (7% of a batch). */
+   loop of its own after the pass read and wrote the whole belief again (4 to 12% of a batch). */
 INLINE void emit(double *restrict dst, size_t at, vec v, const double *restrict column,
                  vec *sums, int i)
 {
