@@ -130,7 +130,7 @@ def _indices(values: object, kind: str) -> np.ndarray:
     if array.dtype.kind not in "iub":
         shown = array.ravel()[:4].tolist() if array.size else array
         raise VigiaError(f"{kind} must be integer indices, got {shown!r}")
-    return array.astype(np.int64)
+    return array.astype(np.int64, copy=False)
 
 
 class BeliefUpdater:
@@ -432,12 +432,13 @@ class BeliefUpdater:
                          min(len(beliefs), 8 * threads))
         else:
             vector_batch_serial(beliefs, actions, observations, *self._vector, out, status, 1)
-        if np.any(status >= 4):
+        worst = int(status.max(initial=0))  # one pass: statuses are 0, 1, 2 and 4
+        if worst >= 4:
             A, Z = self.model.num_actions, self.num_observations
             raise VigiaError(f"actions must lie in 0..{A - 1} and observations in 0..{Z - 1}")
-        if np.any(status >= 2):  # a belief that is no distribution: the typed error names it
+        if worst >= 2:  # a belief that is no distribution: the typed error names it
             self._beliefs(beliefs, 2)
-        return np.flatnonzero(status & 1)
+        return np.flatnonzero(status & 1) if worst else np.zeros(0, dtype=np.intp)
 
     def _update_tiles(self, beliefs: np.ndarray, actions: np.ndarray, observations: np.ndarray,
                       out: np.ndarray) -> np.ndarray:
