@@ -302,6 +302,27 @@ def test_the_batch_kernels_refuse_what_is_no_distribution_naming_the_row(kernel)
             updater.update_batch(bad, actions, observations)
 
 
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_the_batch_kernels_refuse_an_index_out_of_range_naming_the_ranges(kernel):
+    """An action or observation outside the model in any row of a batch is a typed error that
+    names both ranges, on every batch kernel, before a bad belief in another row is worded."""
+    from vigia.formats import load_model
+
+    model = load_model("robot")
+    updater = BeliefUpdater(model)
+    updater._use_kernel(kernel)
+    A, Z = model.num_actions, model.num_observations
+    beliefs = np.tile(model.start, (70, 1))
+    message = rf"actions must lie in 0\.\.{A - 1} and observations in 0\.\.{Z - 1}"
+    for row, action, observation in ((5, A, 0), (69, 0, Z), (0, -1, 0), (33, 0, -1)):
+        actions, observations = np.zeros(70, dtype=np.int64), np.zeros(70, dtype=np.int64)
+        actions[row], observations[row] = action, observation
+        bad = beliefs.copy()
+        bad[(row + 1) % 70, 0] += 0.5  # no distribution: the index error comes first
+        with pytest.raises(VigiaError, match=message):
+            updater.update_batch(bad, actions, observations)
+
+
 def _vector_model() -> POMDP:
     """96 states whose actions take every kind of pass of the vector kernel: mix passes (factors
     of 2, 3 and 4 states along strides of 8 and more), xor passes (8 states along strides 1 and
