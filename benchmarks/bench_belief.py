@@ -389,13 +389,15 @@ def main() -> None:
                      f"{median_cpu[key] * 1e6:.3f} us | {1 / median[key]:,.0f}/s | "
                      f"{median[base] / median[key]:.2f}x | {vs_current} | {goal} |")
     fma = multiply_adds(updater, 0)
-    for n, width in ((n, width) for width in FMA_LOOPS for n in (1, 2)):
-        work = n * CEILING_ROUNDS * width * CHAINS[width]
-        wall, per_cpu = work / median[f"fma{width} {n}"], work / median_cpu[f"fma{width} {n}"]
-        lines.append(f"| ceiling: bare multiply-add loop, {width} doubles a "
-                     f"vector, {n} thread{'s' * (n > 1)} | {wall / 1e9:.1f} G/s | | "
-                     f"{per_cpu / 1e9:.1f} G per CPU s | FP at that rate: {wall / fma:,.0f}/s | "
-                     f"| | FP batch: {fma / median_cpu['FP'] / per_cpu:.0%} of it per CPU s |")
+    for width in FMA_LOOPS:
+        for n in (1, 2):
+            work = n * CEILING_ROUNDS * width * CHAINS[width]
+            wall, per_cpu = work / median[f"fma{width} {n}"], work / median_cpu[f"fma{width} {n}"]
+            lines.append(f"| ceiling: bare multiply-add loop, {width} doubles a vector, {n} "
+                         f"thread{'s' * (n > 1)} | {wall / 1e9:.1f} G/s | | "
+                         f"{per_cpu / 1e9:.1f} G per CPU s | FP at that rate: {wall / fma:,.0f}/s "
+                         f"| | | FP batch: {fma / median_cpu['FP'] / per_cpu:.0%} of it per CPU s"
+                         " |")
     for n in (1, 2):
         rate = 1 / median[f"copy {n}"]
         lines.append(f"| ceiling: copying the batch (4 MB read, 4 MB written), {n} "

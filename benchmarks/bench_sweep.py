@@ -1,11 +1,11 @@
 """The sweep on every backend and worker count: wall time, speed-up, and the same table.
 
 Runs the shipped ``sensitivity`` sweep (every number of the robot model scaled by 0.8 and 1.25,
-one at a time, both scripted runs of the paper replayed: 161 runs) on local processes (joblib),
-a Dask cluster and a Ray cluster started on this machine, with 1 and 2 workers. The speed-up is
-against the local backend with one worker (in-process, no pickling), measured in the same run;
-the cluster rows include starting and stopping the cluster. Every row must give the same table
-as the first. Prints a table and writes it into docs/sweep.md.
+one at a time, both scripted runs of the paper replayed; the table says how many runs) on local
+processes (joblib), a Dask cluster and a Ray cluster started on this machine, with 1 and 2
+workers. The speed-up is against the local backend with one worker (in-process, no pickling),
+measured in the same run; the cluster rows include starting and stopping the cluster. Every row
+must give the same table as the first. Prints a table and writes it into docs/sweep.md.
 
     .venv/bin/python benchmarks/bench_sweep.py [--workers 1,2] [--no-doc]
 """
