@@ -130,10 +130,11 @@ def _copy_rows(src, dst, chunks):  # pragma: no cover (compiled)
 def multiply_adds(updater: BeliefUpdater, a: int) -> int:
     """Lane multiply-adds (or multiplies, adds) of one belief's update with action ``a`` in
     the vector kernel: ``S k`` per factor's pass (zeros included: it runs on whole registers),
-    eight per entry of a block-sparse pass, then the observation, its sum and the
-    normalization (``3 S``)."""
+    eight per entry of a block-sparse pass, then ``2 S`` in the C kernel (the belief's product
+    with the likelihoods, the observation's column) or ``3 S`` in the numba one (the
+    observation's column, its sum and the normalization)."""
     S = updater.num_states
-    total = 3 * S
+    total = (2 if updater._native else 3) * S
     for p in (updater.vector_plans or [[]] * (a + 1))[a]:
         if p.kind == SPARSE:
             total += 8 * int(np.count_nonzero(np.any(p.factor.reshape(S, -1, 8) != 0, axis=2)))
@@ -409,9 +410,12 @@ def main() -> None:
               f"and {load_after:.1f} after on {os.cpu_count()} cores (shared), "
               f"{numba.get_num_threads()} numba threads. Wall: seconds per belief of each "
               "repetition; CPU: the process's CPU seconds (all threads) per belief. FP's update "
-              f"is {fma:,} lane multiply-adds in the vector kernel (each factor's pass on whole "
-              "registers, zeros included; the observation, its sum and the normalization). "
-              "\"Current kernel\": the numba vector kernel, the default before the C kernel "
+              f"is {fma:,} lane multiply-adds in the {kernel_name} (each factor's pass on whole "
+              "registers, zeros included; "
+              + ("the belief's product with the likelihoods and the observation's column). "
+                 if updater._native else
+                 "the observation's column, its sum and the normalization). ")
+              + "\"Current kernel\": the numba vector kernel, the default before the C kernel "
               "(it runs the same tables, and runs where the C kernel is not built).")
     if max(load_before, load_after) > 1.5:
         footer += (" The machine was loaded: the absolute figures are this process's share of "

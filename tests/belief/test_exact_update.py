@@ -289,17 +289,25 @@ def test_the_batch_kernels_refuse_what_is_no_distribution_naming_the_row(kernel)
     model = load_model("robot")
     updater = BeliefUpdater(model)
     updater._use_kernel(kernel)
+    from vigia.belief.kernel import AXIS, SPARSE
+
     beliefs = np.tile(model.start, (40, 1))
-    actions, observations = np.zeros(40, dtype=np.int64), np.zeros(40, dtype=np.int64)
-    for row, value, message in ((3, 0.5, "belief 3 of the batch sums to 1.5"),
-                                (21, np.nan, "belief 21 of the batch has non-finite entries"),
-                                (39, -0.25, "belief 39 of the batch has a negative entry")):
-        bad = beliefs.copy()
-        bad[row, -1] += value
-        if value < 0:
-            bad[row, 0] -= value  # still sums to 1
-        with pytest.raises(VigiaError, match=message):
-            updater.update_batch(bad, actions, observations)
+    observations = np.zeros(40, dtype=np.int64)
+    # FP (the C kernel checks as its first pass reads), NP (a block-sparse pass) and RL (one
+    # pass): the C kernel checks the last two in a loop of their own.
+    kinds = [[p.kind for p in ps] for ps in updater.vector_plans[:3]]
+    assert kinds == [[AXIS] * 5, [SPARSE], [AXIS]]
+    for a in (0, 1, 2):
+        actions = np.full(40, a, dtype=np.int64)
+        for row, value, message in ((3, 0.5, "belief 3 of the batch sums to 1.5"),
+                                    (21, np.nan, "belief 21 of the batch has non-finite entries"),
+                                    (39, -0.25, "belief 39 of the batch has a negative entry")):
+            bad = beliefs.copy()
+            bad[row, -1] += value
+            if value < 0:
+                bad[row, 0] -= value  # still sums to 1
+            with pytest.raises(VigiaError, match=message):
+                updater.update_batch(bad, actions, observations)
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
@@ -382,6 +390,58 @@ def test_the_vector_kernel_takes_every_kind_of_pass_as_plain_numpy_eq6(kernel):
                                                     observations[:40]), expected[:40],
                                rtol=1e-12, atol=1e-300)
     for i in range(0, B, 15):
+        np.testing.assert_allclose(updater.update(beliefs[i], int(actions[i]),
+                                                  int(observations[i])), expected[i],
+                                   rtol=1e-12, atol=1e-300)
+
+
+@pytest.mark.parametrize("kernel", KERNELS[:2])
+def test_actions_that_end_in_runs_of_xor_passes_update_as_plain_numpy_eq6(kernel):
+    """The C kernel runs the last two or three xor passes of an action in one loop over the
+    belief (its XOR_RUNS): runs of every length and of several shapes, after a mix pass or on
+    their own, single and batched, against plain numpy eq. 6 at rtol 1e-12."""
+    from vigia.belief.kernel import AXIS
+
+    rng = np.random.default_rng(25)
+
+    def f(n: int) -> np.ndarray:
+        return rng.dirichlet(np.full(n, 0.7), size=n)
+
+    def kron(*factors: np.ndarray) -> np.ndarray:
+        out = factors[0]
+        for g in factors[1:]:
+            out = np.kron(out, g)
+        return out
+
+    S, Z = 64, 5
+    T = (kron(f(2), f(8), f(2), f(2)), kron(f(4), f(4), f(4)), kron(f(8), f(4), f(2)),
+         kron(f(8), f(2), f(4)), kron(f(8), f(8)), kron(f(16), f(2), f(2)),
+         kron(np.eye(16), f(2), f(2)))
+    O = tuple(rng.dirichlet(np.ones(Z), size=S) for _ in T)
+    model = POMDP(tuple(f"s{i}" for i in range(S)), tuple(f"a{i}" for i in range(len(T))),
+                  tuple(f"z{i}" for i in range(Z)), 0.9, np.full(S, 1.0 / S), T, O,
+                  RewardRules.from_rows([]), source="runs.pomdp")
+    updater = BeliefUpdater(model)
+    updater._use_kernel(kernel)
+    shapes = [[(p.kind == AXIS, len(p.factor), p.inner) for p in ps]
+              for ps in updater.vector_plans]
+    assert shapes == [[(True, 2, 32), (True, 8, 4), (True, 2, 2), (True, 2, 1)],
+                      [(True, 4, 16), (True, 4, 4), (True, 4, 1)],
+                      [(True, 8, 8), (True, 4, 2), (True, 2, 1)],
+                      [(True, 8, 8), (True, 2, 4), (True, 4, 1)],
+                      [(True, 8, 8), (True, 8, 1)],  # a xor pass alone: no run
+                      [(False, 64, 1), (True, 2, 2), (True, 2, 1)],  # after a block-sparse pass
+                      [(True, 2, 2), (True, 2, 1)]]  # the whole action a run
+    B = 600
+    beliefs = rng.dirichlet(np.full(S, 0.4), size=B)
+    actions = rng.integers(len(T), size=B)
+    observations = rng.integers(Z, size=B)
+    expected = np.array([b @ T[a] * O[a][:, z] for b, a, z in zip(beliefs, actions, observations,
+                                                                   strict=True)])
+    expected /= expected.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(updater.update_batch(beliefs, actions, observations), expected,
+                               rtol=1e-12, atol=1e-300)
+    for i in range(0, B, 11):
         np.testing.assert_allclose(updater.update(beliefs[i], int(actions[i]),
                                                   int(observations[i])), expected[i],
                                    rtol=1e-12, atol=1e-300)

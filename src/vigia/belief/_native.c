@@ -6,10 +6,13 @@
    one belief at a time on machine vectors (GCC's vector extension: eight doubles, one AVX-512
    register, or four, one AVX2 register; the kernel is in _native_kernel.h, compiled once for
    each, and the module runs the widest the CPU has, ISA names it). The table's layout and the
-   passes' shapes are documented there; this file only runs them, faster: the belief's check in
-   four running sums, the observation's column multiplied into the last pass's output as it is
-   stored, no numba boxing of a single update's arguments (posterior() checks them and
-   allocates the result itself).
+   passes' shapes are documented there; this file only runs them, faster: the belief checked
+   as the first pass reads it, with its product with the table's likelihoods (eq. 6's
+   normalizer, known before the passes: the last one's coefficients divided by it and its
+   output multiplied by the observation's column as it is stored, no loop after the passes),
+   the two or three xor passes an action may end with run as one loop over the belief, no
+   numba boxing of a single update's arguments (posterior() checks them and allocates the
+   result itself).
 
    Python entry points (vigia.belief.exact.BeliefUpdater calls them where available() is true):
      posterior(belief, a, z, ints, floats) -> ndarray or None

@@ -180,7 +180,9 @@ class BeliefUpdater:
             vector_plan(model.dense_T(a), chain) for a, chain in enumerate(chains)]
         self.vector_plans = None if vector is None or None in vector else vector
         self._packed_vector = None if self.vector_plans is None else pack_vector(
-            self.vector_plans, columns, self.num_observations)
+            self.vector_plans, columns, np.concatenate(
+                [(model.dense_T(a) @ model.dense_O(a)).T for a in range(model.num_actions)]),
+            self.num_observations)
         self._scratch = np.empty(0)
         self._use_kernel("native" if NATIVE else "vector")
 

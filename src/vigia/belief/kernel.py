@@ -211,7 +211,8 @@ def _table(plans: list[list[Pass]] | list[list[Pass] | None], columns: np.ndarra
            ) -> tuple[np.ndarray, np.ndarray]:
     """The layout every kernel's table shares, as ``(ints, floats)``: ``ints`` = ``A, Z, S``,
     the ``A + 1`` offsets into the passes, ``fields`` numbers per pass, then each pass's further
-    integers; ``floats`` = the observation columns ``(A * Z, S)``, then each pass's numbers.
+    integers; ``floats`` = ``columns`` (the observation columns ``(A * Z, S)``, for the vector
+    kernel with their likelihoods after them), then each pass's numbers.
     ``encode(p, value_at, extra_at)`` gives a pass's row, further integers and numbers, given
     where its numbers and further integers will start."""
     A = len(plans)
@@ -704,16 +705,20 @@ def _xor_table(p: Pass) -> np.ndarray:
     return np.stack([p.factor[j ^ t, j] for t in range(k)])
 
 
-def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: int
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """The vector kernel's table of every action's passes (:func:`vector_plan`) and the
-    observation columns, as ``(ints, floats)`` (:func:`_table`).
+def pack_vector(plans: list[list[Pass]], columns: np.ndarray, likelihoods: np.ndarray,
+                num_observations: int) -> tuple[np.ndarray, np.ndarray]:
+    """The vector kernel's table of every action's passes (:func:`vector_plan`), the
+    observation columns and their likelihoods, as ``(ints, floats)`` (:func:`_table`).
 
     ``ints``: ``A, Z, S``; ``A + 1`` offsets into the passes; per pass ``key, a, table``
     (:func:`vigia.belief._vector.vector_update`); then each block-sparse pass's ``S / 8 + 1``
-    starts and its entries' rows. ``floats``: the columns ``(A * Z, S)``, then the passes'
-    tables: a mix pass's factor row by row, a xor pass's ``C`` (:func:`_xor_table`), a
-    block-sparse pass's eight values per entry (row ``l``, register ``b``: ``M[l, 8b:8b + 8]``).
+    starts and its entries' rows. ``floats``: the columns ``(A * Z, S)``; the likelihoods
+    ``(A * Z, S)``, row ``a * Z + z`` ``T[a] @ O[a][:, z]`` (the probability of ``z`` after
+    ``a`` from each state: a belief's product with it is eq. 6's normalizer, which the C
+    kernel takes before the passes instead of summing their product after them; the numba
+    kernel does not read them); then the passes' tables: a mix pass's factor row by row, a xor
+    pass's ``C`` (:func:`_xor_table`), a block-sparse pass's eight values per entry (row ``l``,
+    register ``b``: ``M[l, 8b:8b + 8]``).
     """
     S = columns.shape[1]
     none = np.zeros(0, dtype=np.int64)
@@ -733,7 +738,8 @@ def pack_vector(plans: list[list[Pass]], columns: np.ndarray, num_observations: 
             return (16 * k + VECTOR_LANES, p.inner, value_at), none, p.factor.ravel()
         return (16 * k + p.inner, p.inner, value_at), none, _xor_table(p).ravel()
 
-    return _table(plans, columns, num_observations, VECTOR_FIELDS, encode)
+    return _table(plans, np.concatenate([columns, likelihoods]), num_observations,
+                  VECTOR_FIELDS, encode)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -1,0 +1,165 @@
+"""The C belief kernel of the working tree against a git revision's, in one process, turn by turn.
+
+On a shared virtual machine whose speed swings by 1.5x from one minute to the next, two runs of
+``bench_belief.py`` cannot tell a 10% change of the kernel: this bench builds both kernels here
+(``src/vigia/belief/_native.c`` and its header, the revision's from git and the working tree's,
+each with setup.py's compiler flags), loads both into this process and times them on the same
+tables and batches, alternating every few calls, so that the machine's swings fall on both
+alike. Both run the working tree's table (:func:`vigia.belief.kernel.pack_vector`), which the
+revision's kernel must read (true where the table keeps its layout: its pass rows and tables are
+found by offsets, the columns first); both are first held equal to the updater's batch at rtol
+1e-12. Prints a table of wall medians (and the best repetition) per batch, thread count and the
+single update, written into ``--doc`` between the ``bench_kernel_ab`` markers.
+
+    .venv/bin/python benchmarks/bench_kernel_ab.py [--base HEAD] [--repeat 60]
+        [--doc docs/decisors.md]
+
+It needs what building the C kernel needs (gcc, Python's and numpy's headers) and a git checkout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.machinery
+import importlib.util
+import os
+import statistics
+import subprocess
+import sysconfig
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+from bench_belief import BATCH, occurring_batch
+from doctable import write_between
+
+from vigia.belief import BeliefUpdater
+from vigia.formats import load_model
+
+ROOT = Path(__file__).resolve().parent.parent
+SOURCES = ("src/vigia/belief/_native.c", "src/vigia/belief/_native_kernel.h")
+#: setup.py's flags for the extension, and those of a shared object.
+FLAGS = ["-O3", "-std=gnu11", "-fopenmp", "-ffp-contract=fast", "-Wno-psabi", "-shared",
+         "-fPIC"]
+#: Batches a turn of one function runs before the next takes its turn.
+NUMBER = 5
+BEGIN, END = "<!-- bench_kernel_ab: begin -->", "<!-- bench_kernel_ab: end -->"
+
+
+def run(command: list[str]) -> str:
+    """``command``'s output, or SystemExit with its error (this bench's only failures: no git
+    checkout or revision, no compiler, a revision whose kernel does not build)."""
+    try:
+        done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
+    except OSError as error:
+        raise SystemExit(f"bench_kernel_ab: cannot run {command[0]}: {error}") from None
+    if done.returncode:
+        raise SystemExit(f"bench_kernel_ab: {' '.join(command[:3])} ... failed:\n{done.stderr}")
+    return done.stdout
+
+
+def build(tag: str, revision: str | None, into: Path) -> ModuleType:
+    """The kernel of ``revision`` (None: the working tree) compiled in ``into``/``tag`` and
+    loaded as the module ``ab_<tag>._native``."""
+    folder = into / tag
+    folder.mkdir()
+    for source in SOURCES:
+        text = ((ROOT / source).read_text(encoding="utf-8") if revision is None else
+                run(["git", "show", f"{revision}:{source}"]))
+        (folder / Path(source).name).write_text(text, encoding="utf-8")
+    target = folder / f"_native{sysconfig.get_config_var('EXT_SUFFIX')}"
+    run(["gcc", *FLAGS, f"-I{sysconfig.get_paths()['include']}", f"-I{np.get_include()}",
+         str(folder / "_native.c"), "-o", str(target)])
+    name = f"ab_{tag}._native"
+    spec = importlib.util.spec_from_file_location(
+        name, target, loader=importlib.machinery.ExtensionFileLoader(name, str(target)))
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def turns(fns: dict[str, Callable[[], object]], repeat: int) -> dict[str, list[float]]:
+    """Wall seconds per call of each function, :data:`NUMBER` calls a turn, the functions
+    taking turns ``repeat`` times (after one untimed round)."""
+    found: dict[str, list[float]] = {name: [] for name in fns}
+    for r in range(repeat + 1):
+        for name, fn in fns.items():
+            began = time.perf_counter()
+            for _ in range(NUMBER):
+                fn()
+            if r:
+                found[name].append((time.perf_counter() - began) / NUMBER)
+    return found
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--base", default="HEAD", help="the git revision to compare against")
+    parser.add_argument("--repeat", type=int, default=60)
+    parser.add_argument("--doc", type=Path, default=Path("docs/decisors.md"))
+    args = parser.parse_args()
+    model = load_model("robot")
+    updater = BeliefUpdater(model)
+    ints, floats = updater._packed_vector
+    beliefs, actions, observations = occurring_batch(model, BATCH, steps=20, seed=1)
+    O = model.dense_O(0)
+    fp_obs = np.array([np.random.default_rng(2).choice(model.num_observations, p=O[s])
+                       for s in np.argmax(beliefs, axis=1)])
+    batches = {"occurring mix": (actions, observations),
+               "all FP": (np.zeros(BATCH, dtype=np.int64), fp_obs)}
+    with tempfile.TemporaryDirectory() as tmp:  # the modules stay loaded after
+        kernels = {"base": build("base", args.base, Path(tmp)),
+                   "work": build("work", None, Path(tmp))}
+    if kernels["base"].ISA != kernels["work"].ISA:
+        raise SystemExit(f"the kernels run different instruction sets: base "
+                         f"{kernels['base'].ISA}, working tree {kernels['work'].ISA}")
+    out, status = np.empty_like(beliefs), np.empty(BATCH, dtype=np.int64)
+    for tag, kernel in kernels.items():
+        for what, (acts, obs) in batches.items():
+            kernel.update_batch(beliefs, acts, obs, ints, floats, out, status, 2)
+            np.testing.assert_allclose(out, updater.update_batch(beliefs, acts, obs), rtol=1e-12,
+                                       atol=1e-300, err_msg=f"{tag} kernel, {what}")
+    b, a, z = beliefs[0], int(actions[0]), int(observations[0])
+    fns: dict[str, Callable[[], object]] = {}
+    for what, (acts, obs) in batches.items():
+        for threads in (1, 2):
+            for tag, kernel in kernels.items():
+                fns[f"{tag} {what} {threads}"] = (
+                    lambda k=kernel, acts=acts, obs=obs, n=threads:
+                    k.update_batch(beliefs, acts, obs, ints, floats, out, status, n))
+    for tag, kernel in kernels.items():
+        fns[f"{tag} single"] = lambda k=kernel: [k.posterior(b, a, z, ints, floats)
+                                                 for _ in range(200)]
+    load_before = os.getloadavg()[0]
+    times = turns(fns, args.repeat)
+    load_after = os.getloadavg()[0]
+    lines = ["| per belief | base: median | working tree: median | speed-up (medians) | "
+             "base: best | working tree: best |", "|---|---|---|---|---|---|"]
+    cases = [(f"batch {BATCH}, {what}, {n} thread{'s' * (n > 1)}", f"{what} {n}", BATCH)
+             for what in batches for n in (1, 2)] + [("single update (`posterior`)", "single",
+                                                      200)]
+    for label, key, per in cases:
+        base_t, work_t = times[f"base {key}"], times[f"work {key}"]
+        mb, mw = statistics.median(base_t) / per, statistics.median(work_t) / per
+        lines.append(f"| {label} | {mb * 1e9:.1f} ns | {mw * 1e9:.1f} ns | {mb / mw:.2f}x | "
+                     f"{min(base_t) / per * 1e9:.1f} ns | {min(work_t) / per * 1e9:.1f} ns |")
+    revision = run(["git", "rev-parse", "--short", args.base]).strip()
+    when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    footer = (f"\n\n`benchmarks/bench_kernel_ab.py --base {args.base}` ({revision}), {when}: the C "
+              f"kernel ({kernels['work'].ISA.upper()}) of {revision} and of the working tree, "
+              f"both built with setup.py's flags, {args.repeat} turns of {NUMBER} calls each, "
+              f"alternating; load average {load_before:.1f} before and {load_after:.1f} after "
+              f"on {os.cpu_count()} cores (shared). Wall time per belief.")
+    text = "\n".join(lines)
+    print(text + footer)
+    if args.doc.is_file():
+        write_between(args.doc, BEGIN, END, text + footer)
+        print(f"table written into {args.doc}")
+
+
+if __name__ == "__main__":
+    main()
