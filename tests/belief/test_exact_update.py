@@ -447,6 +447,40 @@ def test_actions_that_end_in_runs_of_xor_passes_update_as_plain_numpy_eq6(kernel
                                    rtol=1e-12, atol=1e-300)
 
 
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_an_observation_too_unlikely_for_the_kernels_takes_the_careful_way(kernel):
+    """An observation of probability 1e-310 (below MIN_NORMALIZER: the reciprocal the kernels
+    multiply by overflows, and the posterior came out infinite on every kernel) is updated by
+    plain numpy dividing, single and batched, as numpy's eq. 6; one of probability 0 is still
+    impossible."""
+    rng = np.random.default_rng(26)
+    S = 8
+    T = np.kron(np.kron(*(rng.dirichlet(np.ones(2), size=2) for _ in range(2))),
+                rng.dirichlet(np.ones(2), size=2))
+    O = np.zeros((S, 3))
+    O[:, 0] = 1e-310 * rng.uniform(0.5, 2.0, S)
+    O[:, 2] = 1.0 - O[:, 0]  # z1 impossible from every state
+    model = POMDP(tuple(f"s{i}" for i in range(S)), ("a",), ("z0", "z1", "z2"), 0.9,
+                  np.full(S, 1.0 / S), (T,), (O,), RewardRules.from_rows([]),
+                  source="tiny.pomdp")
+    updater = BeliefUpdater(model)
+    updater._use_kernel(kernel)
+    beliefs = rng.dirichlet(np.ones(S), size=5)
+    expected = beliefs @ T * O[:, 0]
+    expected /= expected.sum(axis=1, keepdims=True)
+    assert np.all(np.isfinite(expected))
+    np.testing.assert_allclose(updater.update_batch(beliefs, np.zeros(5, dtype=np.int64),
+                                                    np.zeros(5, dtype=np.int64)), expected,
+                               rtol=1e-12)
+    for b, x in zip(beliefs, expected, strict=True):
+        np.testing.assert_allclose(updater.update(b, 0, 0), x, rtol=1e-12)
+    with pytest.raises(ImpossibleObservationError, match="'z1' has probability 0"):
+        updater.update(beliefs[0], 0, 1)
+    with pytest.raises(ImpossibleObservationError, match="'z1' has probability 0 after action "
+                                                         "'a' from belief 1 of the batch"):
+        updater.update_batch(beliefs[:2], np.zeros(2, dtype=np.int64), np.array([0, 1]))
+
+
 def test_a_dense_transition_without_factors_keeps_the_blas_kernels():
     """Where one action's transition is dense and does not factor, BLAS products beat the
     vector kernel's per-belief block-sparse pass: the model runs on the kernels before it."""
@@ -639,8 +673,8 @@ def test_the_c_kernel_reads_the_table_with_the_python_sides_constants():
 
     assert (_native.LANES, _native.HEADER, _native.FIELDS, _native.BELIEF_TOLERANCE) == (
         kernel.VECTOR_LANES, kernel.HEADER, kernel.VECTOR_FIELDS, kernel.BELIEF_TOLERANCE)
-    assert (_native.BLOCK_SPARSE, _native.STACK_STATES) == (_vector.BLOCK_SPARSE,
-                                                            _vector.STACK_STATES)
+    assert (_native.BLOCK_SPARSE, _native.STACK_STATES, _native.MIN_NORMALIZER) == (
+        _vector.BLOCK_SPARSE, _vector.STACK_STATES, _vector.MIN_NORMALIZER)
     # Every pass the packer writes has code here (an unknown key would pass its belief on).
     packed = {16 * k + inner for k, inner in _vector.XOR_SHAPES} | {
         16 * k + _vector.LANES for k in _vector.MIX_SIZES} | {_vector.BLOCK_SPARSE}

@@ -20,11 +20,11 @@
      update_batch(beliefs, actions, observations, ints, floats, out, status, threads) -> None
    posterior: the updated belief, or None where the update takes the caller's checked way (a
    belief that is no contiguous float64 vector of S numbers or no distribution, an index that
-   is no int or out of range, an observation of probability 0). The others as the numba
-   kernel's: the observation's probability (not positive, or not finite: the
-   update failed and out holds the unnormalized product), -2.0 (status 2) for a belief that is
-   no distribution (or, for update_one, no contiguous float64 vector of S numbers) and -4.0
-   (status 4) for an action or observation out of range. Tables and outputs of the wrong type,
+   is no int or out of range, an observation of probability 0 or below MIN_NORMALIZER). The
+   others as the numba kernel's: the observation's probability (not above MIN_NORMALIZER, or
+   not finite: the update failed, status 1, and out holds the unnormalized product), -2.0
+   (status 2) for a belief that is no distribution (or, for update_one, no contiguous float64
+   vector of S numbers) and -4.0 (status 4) for an action or observation out of range. Tables and outputs of the wrong type,
    shape or layout raise TypeError or ValueError naming the argument. */
 
 #define PY_SSIZE_T_CLEAN
@@ -48,6 +48,9 @@
 #define STACK_STATES 1024
 /* How far a belief's sum may be from 1 (vigia.belief.kernel.BELIEF_TOLERANCE). */
 #define BELIEF_TOLERANCE 1e-6
+/* The least observation probability the kernel divides out (vigia.belief._vector.MIN_NORMALIZER:
+   below, its reciprocal may overflow; the row fails, status 1, and the caller divides). */
+#define MIN_NORMALIZER 0x1p-1000
 /* Rows of a batch a thread takes at a time. */
 #define CHUNK 64
 #define BLOCK_SPARSE 1
@@ -60,6 +63,9 @@
 
 #define INLINE static inline __attribute__((always_inline))
 #define KERNEL __attribute__((noinline))
+
+/* Whether the kernel divides the observation's probability total out (see MIN_NORMALIZER). */
+INLINE int normalizable(double total) { return total > MIN_NORMALIZER && total < INFINITY; }
 
 /* Work space for S states: on the stack (for S up to STACK_STATES) or the heap. */
 #define WITH_WORK(S, work, body)                                                            \
@@ -196,7 +202,7 @@ static PyObject *posterior(PyObject *self, PyObject *const *args, Py_ssize_t nar
     if (out == NULL)
         return NULL;
     const double total = one(belief, a, z, ints, floats, PyArray_DATA((PyArrayObject *)out));
-    if (total > 0.0 && total < INFINITY)
+    if (normalizable(total))
         return out;
     Py_DECREF(out);
     Py_RETURN_NONE;
@@ -333,6 +339,7 @@ PyMODINIT_FUNC PyInit__native(void)
         || PyModule_AddIntConstant(m, "BLOCK_SPARSE", BLOCK_SPARSE)
         || PyModule_AddIntConstant(m, "STACK_STATES", STACK_STATES)
         || PyModule_AddObject(m, "BELIEF_TOLERANCE", PyFloat_FromDouble(BELIEF_TOLERANCE))
+        || PyModule_AddObject(m, "MIN_NORMALIZER", PyFloat_FromDouble(MIN_NORMALIZER))
         || PyModule_AddStringConstant(m, "ISA", isa)) {
         Py_DECREF(m);
         return NULL;

@@ -381,8 +381,8 @@ INLINE int check(const double *restrict src, size_t S, checking *ck, double *tot
    src is no distribution: the observation's probability, src times its likelihoods (checked
    as the first pass reads src where a later pass or run follows, else in a loop before), then
    the action's passes, the last one (or the run of xor passes it ends with: xor_run_blocks)
-   with its coefficients divided by that probability where it is positive and finite (else out
-   is the unnormalized product) and its output multiplied by the observation's column into
+   with its coefficients divided by that probability where it is normalizable (else out is the
+   unnormalized product) and its output multiplied by the observation's column into
    out (where the action has none, src's). No loop of its own for the check nor for the
    normalization (one after the passes, on the sum of the product): with them the robot
    model's batches took 1.09 to 1.13x as long in the machine's fast minutes, 1.02 to 1.07x in
@@ -420,7 +420,7 @@ INLINE double update(const double *restrict src, uint64_t a, uint64_t z,
         x = y;
         y = y == work ? work + S : work;
     }
-    const double scale = total > 0.0 && total < INFINITY ? 1.0 / total : 1.0;
+    const double scale = normalizable(total) ? 1.0 / total : 1.0;
     if (tail < end)
         xor_run(out, x, rows + FIELDS * tail, key, floats, S, column, scale);
     else if (first < end)
@@ -463,7 +463,7 @@ KERNEL static void K(rows)(const double *src, const int64_t *actions,
     WITH_WORK(S, work, for (size_t i = first; i < end; i++) {
         const double total = one_belief(src + i * S, actions[i], observations[i], ints, floats,
                                         work, out + i * S);
-        status[i] = total == -4.0 ? 4 : total == -2.0 ? 2 : total > 0.0 && total < INFINITY ? 0 : 1;
+        status[i] = total == -4.0 ? 4 : total == -2.0 ? 2 : normalizable(total) ? 0 : 1;
     });
 }
 

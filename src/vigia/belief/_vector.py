@@ -41,6 +41,12 @@ STACK_STATES = 1024
 BLOCK_SPARSE = 1
 XOR_SHAPES = tuple((k, inner) for k in (2, 4, 8) for inner in (1, 2, 4))
 MIX_SIZES = tuple(range(2, LANES + 1))
+#: The least observation probability the kernels (all of them) divide out, as a multiplication
+#: by its reciprocal (below about 5.6e-309 the reciprocal overflows to infinity, and the
+#: posterior came out infinite): a row of a smaller probability fails there (status 1) and
+#: takes the careful way (:meth:`vigia.belief.exact.BeliefUpdater.update_or_predict`), plain
+#: numpy dividing by it.
+MIN_NORMALIZER = 2.0 ** -1000
 
 _F64 = ir.DoubleType()
 _VEC = ir.VectorType(_F64, LANES)
@@ -246,7 +252,7 @@ def _observe(builder, out, o, src, s, floats, column, S):
 
     (acc,) = _reduce(builder, registers, step, [(builder.fadd, 0.0)])
     total = _sum(builder, acc)
-    finite = builder.and_(builder.fcmp_ordered(">", total, ir.Constant(_F64, 0.0)),
+    finite = builder.and_(builder.fcmp_ordered(">", total, ir.Constant(_F64, MIN_NORMALIZER)),
                           builder.fcmp_ordered("<", total, ir.Constant(_F64, np.inf)))
     with builder.if_then(finite):
         scale = _splat(builder, builder.fdiv(ir.Constant(_F64, 1.0), total))

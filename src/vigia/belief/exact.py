@@ -24,6 +24,7 @@ import scipy.sparse as sp
 from vigia.belief.kernel import (
     BELIEF_TOLERANCE,
     LAST,
+    MIN_NORMALIZER,
     PARALLEL_GROUP,
     VECTOR_LANES,
     entry_point,
@@ -225,7 +226,7 @@ class BeliefUpdater:
                 total = self._single(belief, action, observation, ints, floats, out)
             except OverflowError:  # an index past int64: the checked way words it
                 return None
-            if 0.0 < total < np.inf:
+            if MIN_NORMALIZER < total < np.inf:
                 return out
         return None
 
@@ -294,11 +295,24 @@ class BeliefUpdater:
             row = np.zeros(1, dtype=np.int64)
             status = self._group(belief[None], row, a, np.array([z]), out[None], row)
             total = 1.0 if status[0] == 0 else 0.0
-        if 0.0 < total < np.inf:
+        if MIN_NORMALIZER < total < np.inf:
             return out, None
         if not np.all(np.isfinite(belief)):
             raise VigiaError("belief has non-finite entries: " + repr(belief[:8]))
+        posterior = self._careful(belief, a, z)
+        if posterior is not None:
+            return posterior, None
         return self.predict(belief, a), self._why_impossible(belief, a, z)
+
+    def _careful(self, belief: np.ndarray, a: int, z: int) -> np.ndarray | None:
+        """Eq. 6 by plain numpy, dividing by the observation's probability: the way of a belief
+        whose probability the kernels do not divide out (at most MIN_NORMALIZER, 2 ** -1000:
+        the reciprocal they multiply by could overflow); None where it is 0."""
+        O = self.model.O[a]
+        column = O[:, [z]].toarray().ravel() if sp.issparse(O) else O[:, z]
+        x = self.predict(belief, a) * column
+        total = x.sum()
+        return x / total if 0.0 < total < np.inf else None
 
     def _one(self, belief: np.ndarray, a: int, z: int, out: np.ndarray) -> float:
         """One belief's update into ``out`` by the kernel for this model: the observation's
@@ -415,8 +429,11 @@ class BeliefUpdater:
             if not np.all(np.isfinite(beliefs[i])):
                 raise VigiaError(f"belief {i} of the batch has non-finite entries")
             a, z = int(actions[i]), int(observations[i])
-            self._impossible(self._why_impossible(beliefs[i], a, z, i))
-            out[i] = self.predict(beliefs[i], a)
+            posterior = self._careful(beliefs[i], a, z)
+            if posterior is None:
+                self._impossible(self._why_impossible(beliefs[i], a, z, i))
+                posterior = self.predict(beliefs[i], a)
+            out[i] = posterior
         return out
 
     def _update_vector(self, beliefs: np.ndarray, actions: np.ndarray,

@@ -40,6 +40,7 @@ from vigia.belief._lanes import (
 )
 from vigia.belief._vector import (
     BLOCK_SPARSE,
+    MIN_NORMALIZER,
     MIX_SIZES,
     STACK_STATES,
     XOR_SHAPES,
@@ -307,15 +308,23 @@ def _passes(source, at, ints, floats, first, end, x, y, out, out_at):  # pragma:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def normalizable(total):  # pragma: no cover (compiled)
+    """Whether the kernels divide the observation's probability ``total`` out (see
+    :data:`MIN_NORMALIZER`); else the row fails (status 1) and the caller takes the careful
+    way."""
+    return total > MIN_NORMALIZER and total < np.inf
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def _observe(out, at, floats, column, S):  # pragma: no cover (compiled)
     """``out[at:at + S] *= floats[column:column + S]``, normalized; the sum before
-    normalizing (not positive and finite: ``out`` keeps the unnormalized product)."""
+    normalizing (not :func:`normalizable`: ``out`` keeps the unnormalized product)."""
     total = 0.0
     for s in range(S):
         v = out[at + s] * floats[column + s]
         out[at + s] = v
         total += v
-    if total > 0.0 and total < np.inf:
+    if normalizable(total):
         scale = 1.0 / total
         for s in range(S):
             out[at + s] *= scale
@@ -382,7 +391,7 @@ def _update_group(source, source_rows, a, observations, skip_last, observe, ints
                 continue
             total = _observe(flat_out, out_at, floats, (ua * Z + np.uint64(observations[k])) * S,
                              S)
-            status[k] = 0 if total > 0.0 and total < np.inf else 1
+            status[k] = 0 if normalizable(total) else 1
 
 
 #: The group update compiled twice: spread over the cores, and in the calling thread for small
@@ -565,7 +574,7 @@ def _tile_out(x, floats, column, S, scale, checks, rows, order, start, count, fl
     _observe_tile(x, floats, column, S, scale)
     for w in range(_T):
         total = scale[w]
-        done = total > 0.0 and total < np.inf
+        done = normalizable(total)
         scale[w] = 1.0 / total if done else 1.0
         if w < count:
             rows[w] = np.uint64(order[start + w]) * S
@@ -780,7 +789,7 @@ def _vector_rows(flat_in, actions, observations, ints, floats, flat_out, status,
             continue
         total = vector_update(flat_in, at, np.uint64(a), np.uint64(z), ints, floats, work,
                               flat_out, at)
-        status[i] = 0 if total > 0.0 and total < np.inf else 1
+        status[i] = 0 if normalizable(total) else 1
 
 
 def _vector_batch(beliefs, actions, observations, ints, floats, out, status, chunks
