@@ -9,7 +9,8 @@ alike. Both run the working tree's table (:func:`vigia.belief.kernel.pack_vector
 revision's kernel must read (true where the table keeps its layout: its pass rows and tables are
 found by offsets, the columns first); both are first held equal to the updater's batch at rtol
 1e-12. Prints a table of wall medians (and the best repetition) per batch, thread count and the
-single update, written into ``--doc`` between the ``bench_kernel_ab`` markers.
+single update, written into ``--doc`` where given, between the ``bench_kernel_ab`` markers
+(docs/decisors.md has the table of the last kernel change against the revision before it).
 
     .venv/bin/python benchmarks/bench_kernel_ab.py [--base HEAD] [--repeat 60]
         [--doc docs/decisors.md]
@@ -100,7 +101,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", default="HEAD", help="the git revision to compare against")
     parser.add_argument("--repeat", type=int, default=60)
-    parser.add_argument("--doc", type=Path, default=Path("docs/decisors.md"))
+    parser.add_argument("--doc", type=Path, default=None,
+                        help="the page to write the table into (none by default: a table of "
+                             "the working tree against HEAD, as `make bench` runs it, is no "
+                             "record of a change)")
     args = parser.parse_args()
     model = load_model("robot")
     updater = BeliefUpdater(model)
@@ -149,14 +153,14 @@ def main() -> None:
                      f"{min(base_t) / per * 1e9:.1f} ns | {min(work_t) / per * 1e9:.1f} ns |")
     revision = run(["git", "rev-parse", "--short", args.base]).strip()
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    footer = (f"\n\n`benchmarks/bench_kernel_ab.py --base {args.base}` ({revision}), {when}: the C "
+    footer = (f"\n\n`benchmarks/bench_kernel_ab.py --base {revision}`, {when}: the C "
               f"kernel ({kernels['work'].ISA.upper()}) of {revision} and of the working tree, "
               f"both built with setup.py's flags, {args.repeat} turns of {NUMBER} calls each, "
               f"alternating; load average {load_before:.1f} before and {load_after:.1f} after "
               f"on {os.cpu_count()} cores (shared). Wall time per belief.")
     text = "\n".join(lines)
     print(text + footer)
-    if args.doc.is_file():
+    if args.doc is not None:
         write_between(args.doc, BEGIN, END, text + footer)
         print(f"table written into {args.doc}")
 
