@@ -8,9 +8,10 @@ tables and batches, alternating every few calls, so that the machine's swings fa
 alike. Both run the working tree's table (:func:`vigia.belief.kernel.pack_vector`), which the
 revision's kernel must read (true where the table keeps its layout: its pass rows and tables are
 found by offsets, the columns first); both are first held equal to the updater's batch at rtol
-1e-12. Prints a table of wall medians (and the best repetition) per batch, thread count and the
-single update, written into ``--doc`` where given, between the ``bench_kernel_ab`` markers
-(docs/decisors.md has the table of the last kernel change against the revision before it).
+1e-12. Prints a table of wall medians (and the best turn) per batch, thread count and the
+single update, with the speed-up as the median of each turn's ratio, written into ``--doc``
+where given, between the ``bench_kernel_ab`` markers (docs/decisors.md has the table of the
+last kernel change against the revision before it).
 
     .venv/bin/python benchmarks/bench_kernel_ab.py [--base HEAD] [--repeat 60]
         [--doc docs/decisors.md]
@@ -83,17 +84,22 @@ def build(tag: str, revision: str | None, into: Path) -> ModuleType:
     return module
 
 
-def turns(fns: dict[str, Callable[[], object]], repeat: int) -> dict[str, list[float]]:
-    """Wall seconds per call of each function, :data:`NUMBER` calls a turn, the functions
-    taking turns ``repeat`` times (after one untimed round)."""
-    found: dict[str, list[float]] = {name: [] for name in fns}
-    for r in range(repeat + 1):
-        for name, fn in fns.items():
-            began = time.perf_counter()
-            for _ in range(NUMBER):
-                fn()
-            if r:
-                found[name].append((time.perf_counter() - began) / NUMBER)
+def turns(pairs: dict[str, tuple[Callable[[], object], Callable[[], object]]], repeat: int
+          ) -> dict[str, tuple[list[float], list[float]]]:
+    """Wall seconds per call of each pair's two functions (base, working tree), :data:`NUMBER`
+    calls a turn after one untimed, ``repeat`` turns each: the pairs take turns, and within a
+    pair the two swap their order every turn (measured with the same kernel on both sides, the
+    one that ran second came out up to 1.07x faster on the batches and 1.15x on the single
+    update, its data warm from the first)."""
+    found: dict[str, tuple[list[float], list[float]]] = {name: ([], []) for name in pairs}
+    for r in range(repeat):
+        for name, fns in pairs.items():
+            for side in ((0, 1) if r % 2 == 0 else (1, 0)):
+                fns[side]()
+                began = time.perf_counter()
+                for _ in range(NUMBER):
+                    fns[side]()
+                found[name][side].append((time.perf_counter() - began) / NUMBER)
     return found
 
 
@@ -128,29 +134,35 @@ def main() -> None:
             np.testing.assert_allclose(out, updater.update_batch(beliefs, acts, obs), rtol=1e-12,
                                        atol=1e-300, err_msg=f"{tag} kernel, {what}")
     b, a, z = beliefs[0], int(actions[0]), int(observations[0])
-    fns: dict[str, Callable[[], object]] = {}
+    pairs: dict[str, tuple[Callable[[], object], Callable[[], object]]] = {}
     for what, (acts, obs) in batches.items():
         for threads in (1, 2):
-            for tag, kernel in kernels.items():
-                fns[f"{tag} {what} {threads}"] = (
-                    lambda k=kernel, acts=acts, obs=obs, n=threads:
-                    k.update_batch(beliefs, acts, obs, ints, floats, out, status, n))
-    for tag, kernel in kernels.items():
-        fns[f"{tag} single"] = lambda k=kernel: [k.posterior(b, a, z, ints, floats)
-                                                 for _ in range(200)]
+            pairs[f"{what} {threads}"] = tuple(  # type: ignore[assignment]
+                lambda k=kernel, acts=acts, obs=obs, n=threads:
+                k.update_batch(beliefs, acts, obs, ints, floats, out, status, n)
+                for kernel in kernels.values())
+    pairs["single"] = tuple(  # type: ignore[assignment]
+        lambda k=kernel: [k.posterior(b, a, z, ints, floats) for _ in range(200)]
+        for kernel in kernels.values())
     load_before = os.getloadavg()[0]
-    times = turns(fns, args.repeat)
+    times = turns(pairs, args.repeat)
     load_after = os.getloadavg()[0]
-    lines = ["| per belief | base: median | working tree: median | speed-up (medians) | "
-             "base: best | working tree: best |", "|---|---|---|---|---|---|"]
+    lines = ["| per belief | base: median | working tree: median | speed-up: median of the "
+             "turns' (quartiles) | base: best | working tree: best |",
+             "|---|---|---|---|---|---|"]
     cases = [(f"batch {BATCH}, {what}, {n} thread{'s' * (n > 1)}", f"{what} {n}", BATCH)
              for what in batches for n in (1, 2)] + [("single update (`posterior`)", "single",
                                                       200)]
     for label, key, per in cases:
-        base_t, work_t = times[f"base {key}"], times[f"work {key}"]
+        base_t, work_t = times[key]
         mb, mw = statistics.median(base_t) / per, statistics.median(work_t) / per
-        lines.append(f"| {label} | {mb * 1e9:.1f} ns | {mw * 1e9:.1f} ns | {mb / mw:.2f}x | "
-                     f"{min(base_t) / per * 1e9:.1f} ns | {min(work_t) / per * 1e9:.1f} ns |")
+        # Each turn's ratio: its two sides ran back to back, in the same stretch of the machine
+        # (the medians of the sides alone jump where half the turns fell in a slow stretch).
+        q1, q2, q3 = statistics.quantiles([x / y for x, y in zip(base_t, work_t, strict=True)],
+                                          n=4)
+        lines.append(f"| {label} | {mb * 1e9:.1f} ns | {mw * 1e9:.1f} ns | {q2:.2f}x ({q1:.2f} "
+                     f"to {q3:.2f}) | {min(base_t) / per * 1e9:.1f} ns | "
+                     f"{min(work_t) / per * 1e9:.1f} ns |")
     revision = run(["git", "rev-parse", "--short", args.base]).strip()
     when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     footer = (f"\n\n`benchmarks/bench_kernel_ab.py --base {revision}`, {when}: the C "

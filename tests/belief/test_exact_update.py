@@ -396,10 +396,10 @@ def test_the_vector_kernel_takes_every_kind_of_pass_as_plain_numpy_eq6(kernel):
 
 
 @pytest.mark.parametrize("kernel", KERNELS[:2])
-def test_actions_that_end_in_runs_of_xor_passes_update_as_plain_numpy_eq6(kernel):
-    """The C kernel runs the last two or three xor passes of an action in one loop over the
-    belief (its XOR_RUNS): runs of every length and of several shapes, after a mix pass or on
-    their own, single and batched, against plain numpy eq. 6 at rtol 1e-12."""
+def test_actions_of_several_xor_passes_in_a_row_update_as_plain_numpy_eq6(kernel):
+    """Two or three xor passes in a row, of several shapes, after a mix pass, after a
+    block-sparse one or alone (where the C kernel checks the belief in a loop of its own), and
+    a xor pass after a mix pass, single and batched, against plain numpy eq. 6 at rtol 1e-12."""
     from vigia.belief.kernel import AXIS
 
     rng = np.random.default_rng(25)
@@ -429,9 +429,9 @@ def test_actions_that_end_in_runs_of_xor_passes_update_as_plain_numpy_eq6(kernel
                       [(True, 4, 16), (True, 4, 4), (True, 4, 1)],
                       [(True, 8, 8), (True, 4, 2), (True, 2, 1)],
                       [(True, 8, 8), (True, 2, 4), (True, 4, 1)],
-                      [(True, 8, 8), (True, 8, 1)],  # a xor pass alone: no run
+                      [(True, 8, 8), (True, 8, 1)],
                       [(False, 64, 1), (True, 2, 2), (True, 2, 1)],  # after a block-sparse pass
-                      [(True, 2, 2), (True, 2, 1)]]  # the whole action a run
+                      [(True, 2, 2), (True, 2, 1)]]  # xor passes alone
     B = 600
     beliefs = rng.dirichlet(np.full(S, 0.4), size=B)
     actions = rng.integers(len(T), size=B)

@@ -10,8 +10,7 @@
    as the first pass reads it, with its product with the table's likelihoods (eq. 6's
    normalizer, known before the passes: the last one's coefficients divided by it and its
    output multiplied by the observation's column as it is stored, no loop after the passes),
-   the two or three xor passes an action may end with run as one loop over the belief, no
-   numba boxing of a single update's arguments (posterior() checks them and allocates the
+   no numba boxing of a single update's arguments (posterior() checks them and allocates the
    result itself).
 
    Python entry points (vigia.belief.exact.BeliefUpdater calls them where available() is true):

@@ -20,12 +20,6 @@
 #define mix_pass K(mix_pass)
 #define block_sparse_pass K(block_sparse_pass)
 #define run_pass K(run_pass)
-#define run_start K(run_start)
-#define is_xor K(is_xor)
-#define has_run K(has_run)
-#define xor_run K(xor_run)
-#define xor_run_blocks K(xor_run_blocks)
-#define xor_step K(xor_step)
 #define checking K(checking)
 #define watch K(watch)
 #define verdict K(verdict)
@@ -147,130 +141,6 @@ INLINE void xor_pass(double *restrict dst, const double *restrict src,
     }
 }
 
-/* The block of a xor pass of k at inner: max(8, k inner) doubles (0 for k 0: no pass). */
-#define BLOCK(k, inner) ((k) == 0 ? 0 : (k) * (inner) > LANES ? (k) * (inner) : LANES)
-
-/* A xor pass (inner 1, 2 or 4 and k 2, 4 or 8) on the F doubles x holds (F a multiple of its
-   block), into y: in each block, y[s] = sum_t C_t[s] x[s ^ t inner], C (k x block) from the
-   table; the source of a register is the register xor (t inner) / WIDTH of the block, its lanes
-   permuted by (t inner) % WIDTH. */
-INLINE void xor_step(vec *restrict y, const vec *restrict x, const int F,
-                     const double *restrict C, const int k, const int inner)
-{
-    const int block = BLOCK(k, inner), registers = block / WIDTH;
-    /* A pass of few coefficients (2 x 2 ones: 4 AVX2 registers) names them apart, so that they
-       stay in registers from block to block; the others are read from the table by the
-       multiply-adds. The loops are unrolled (their bounds are constants once inlined): GCC left
-       some rolled, with the registers of the block in memory. */
-    vec c[8][32 / WIDTH];
-    const int held = k * registers <= 4;
-#pragma GCC unroll 8
-    for (int t = 0; t < k; t++)
-#pragma GCC unroll 8
-        for (int r = 0; r < registers; r++)
-            c[t][r] = held ? load(C + (size_t)(t * block + r * WIDTH)) : splat(0.0);
-#pragma GCC unroll 8
-    for (int b = 0; b < F / WIDTH; b += registers)
-#pragma GCC unroll 8
-        for (int r = 0; r < registers; r++) {
-            vec acc = (held ? c[0][r] : load(C + (size_t)(r * WIDTH))) * x[b + r];
-#pragma GCC unroll 8
-            for (int t = 1; t < k; t++) {
-                const int shift = t * inner;
-                acc += (held ? c[t][r] : load(C + (size_t)(t * block + r * WIDTH)))
-                       * permute(x[b + (r ^ (shift / WIDTH))], shift % WIDTH);
-            }
-            y[b + r] = acc;
-        }
-}
-
-/* The last two or three passes of an action where they are xor passes (a run: see XOR_RUNS;
-   shapes (k_i, inner_i), constants once inlined, the rows of their tables at rows), in one loop
-   over the belief: block by block of F doubles (the largest block of the run: 8, 16 or 32) held
-   in registers, each pass of the run applied to it in turn, then the block multiplied by the
-   observation's column and stored, where a loop a pass read and wrote the whole belief each
-   time; scale multiplies the coefficients of the pass of the run with the fewest, copied once.
-   On the robot model (FP's last three passes are a run, GO's two) a batch took 1.09 to 1.21x as
-   long pass by pass in the minutes the machine ran slow, 0.98 to 1.05x in its fast ones. */
-INLINE void xor_run_blocks(double *restrict dst, const double *restrict src,
-                           const uint64_t *rows, const int n, const int k0, const int inner0,
-                           const int k1, const int inner1, const int k2, const int inner2,
-                           const double *restrict floats, size_t S,
-                           const double *restrict column, double scale)
-{
-    const int k[3] = {k0, k1, k2}, inner[3] = {inner0, inner1, inner2};
-    const int F01 = BLOCK(k0, inner0) > BLOCK(k1, inner1) ? BLOCK(k0, inner0) : BLOCK(k1, inner1);
-    const int F = F01 > BLOCK(k2, inner2) ? F01 : BLOCK(k2, inner2);
-    int fewest = 0, size = 8 * 32;
-    for (int i = 0; i < n; i++)
-        if (k[i] * BLOCK(k[i], inner[i]) < size) {
-            size = k[i] * BLOCK(k[i], inner[i]);
-            fewest = i;
-        }
-    double scaled[8 * 32] __attribute__((aligned(64)));
-    const double *C[3];
-    for (int i = 0; i < n; i++)
-        C[i] = floats + rows[FIELDS * i + 2];
-    if (scale != 1.0) {
-        for (int i = 0; i < size; i += WIDTH)
-            store(scaled + i, load(C[fewest] + i) * splat(scale));
-        C[fewest] = scaled;
-    }
-    for (size_t b = 0; b < S; b += (size_t)F) {
-        vec x[32 / WIDTH], y[32 / WIDTH]; /* each pass from one into the other */
-        for (int r = 0; r < F / WIDTH; r++)
-            x[r] = load(src + b + (size_t)WIDTH * r);
-        xor_step(y, x, F, C[0], k0, inner0);
-        xor_step(x, y, F, C[1], k1, inner1);
-        if (n > 2)
-            xor_step(y, x, F, C[2], k2, inner2);
-        for (int r = 0; r < F / WIDTH; r++)
-            emit(dst, b + (size_t)WIDTH * r, n % 2 ? y[r] : x[r], column);
-    }
-}
-
-/* Every run of two or three xor passes that the tables form, as n and the shapes (k, inner) of
-   its passes, outer first (0, 0 past its end): the passes of an action are on axes that do not
-   overlap, outer first, so a run's inners (1, 2 or 4) fall and each pass's k inner is at most
-   the inner of the pass before it. */
-#define XOR_RUNS(X)                                                                         \
-    X(3, 2, 4, 2, 2, 2, 1) X(3, 4, 4, 2, 2, 2, 1) X(3, 8, 4, 2, 2, 2, 1)                      \
-    X(2, 2, 4, 2, 2, 0, 0) X(2, 4, 4, 2, 2, 0, 0) X(2, 8, 4, 2, 2, 0, 0)                      \
-    X(2, 2, 4, 2, 1, 0, 0) X(2, 4, 4, 2, 1, 0, 0) X(2, 8, 4, 2, 1, 0, 0)                      \
-    X(2, 2, 4, 4, 1, 0, 0) X(2, 4, 4, 4, 1, 0, 0) X(2, 8, 4, 4, 1, 0, 0)                      \
-    X(2, 2, 2, 2, 1, 0, 0) X(2, 4, 2, 2, 1, 0, 0) X(2, 8, 2, 2, 1, 0, 0)
-
-/* A run's signature: its passes' keys, 8 bits each (0 past its end). */
-#define RUN_KEY(n, k0, i0, k1, i1, k2, i2)                                                  \
-    ((16 * (k0) + (i0)) | (16 * (k1) + (i1)) << 8 | (16 * (k2) + (i2)) << 16)
-
-/* Whether XOR_RUNS has code for the run of xor passes whose keys are key (see RUN_KEY). */
-INLINE int has_run(uint64_t key)
-{
-    switch (key) {
-#define RUN(m, k0, i0, k1, i1, k2, i2) case RUN_KEY(m, k0, i0, k1, i1, k2, i2): return 1;
-        XOR_RUNS(RUN)
-#undef RUN
-    default: return 0;
-    }
-}
-
-/* The run of xor passes at rows whose signature is key (one of XOR_RUNS: see run_start). */
-INLINE void xor_run(double *restrict dst, const double *restrict src, const uint64_t *rows,
-                    uint64_t key, const double *restrict floats, size_t S,
-                    const double *restrict column, double scale)
-{
-    switch (key) {
-#define RUN(m, k0, i0, k1, i1, k2, i2)                                                      \
-    case RUN_KEY(m, k0, i0, k1, i1, k2, i2):                                                \
-        xor_run_blocks(dst, src, rows, m, k0, i0, k1, i1, k2, i2, floats, S, column, scale); \
-        break;
-        XOR_RUNS(RUN)
-#undef RUN
-    default: break;
-    }
-}
-
 /* A mix pass: inner a multiple of 8; rows of WIDTH numbers k apart by inner, combined with
    the factor f (k x k, row by row) broadcast. */
 INLINE void mix_pass(double *restrict dst, const double *restrict src,
@@ -340,31 +210,6 @@ INLINE void run_pass(double *restrict dst, const double *restrict src,
     }
 }
 
-/* Whether a pass's key is a xor pass's (16 k + inner, inner 1, 2 or 4). */
-INLINE int is_xor(uint64_t key) { return key != BLOCK_SPARSE && key % 16 < LANES; }
-
-/* Where the passes first..end end in a run of two or three xor passes (xor passes, on the
-   innermost axes, come last), the first of them, and the run's signature into *key; else end.
-   */
-INLINE uint64_t run_start(const uint64_t *rows, uint64_t first, uint64_t end, uint64_t *key)
-{
-    for (uint64_t n = 3; n >= 2; n--) {
-        if (end - first < n)
-            continue;
-        uint64_t k = 0;
-        int all = 1;
-        for (uint64_t i = 0; i < n; i++) {
-            all &= is_xor(rows[FIELDS * (end - n + i)]);
-            k |= rows[FIELDS * (end - n + i)] << (8 * i);
-        }
-        if (all && has_run(k)) {
-            *key = k;
-            return end - n;
-        }
-    }
-    return end;
-}
-
 /* The check of src[0:S] in a loop of its own (verdict's answer), for an update whose first
    pass cannot watch it (a block-sparse pass, or the last pass: the normalizer must be known
    before it). */
@@ -379,14 +224,12 @@ INLINE int check(const double *restrict src, size_t S, checking *ck, double *tot
 
 /* Eq. 6 for src under a, z into out with work (2 S numbers, 64-byte aligned), or -2.0 where
    src is no distribution: the observation's probability, src times its likelihoods (checked
-   as the first pass reads src where a later pass or run follows, else in a loop before), then
-   the action's passes, the last one (or the run of xor passes it ends with: xor_run_blocks)
-   with its coefficients divided by that probability where it is normalizable (else out is the
-   unnormalized product) and its output multiplied by the observation's column into
-   out (where the action has none, src's). No loop of its own for the check nor for the
+   as the first pass reads src where a later pass follows, else in a loop before), then the
+   action's passes, the last one with its coefficients divided by that probability where it is
+   normalizable (else out is the unnormalized product) and its output multiplied by the
+   observation's column into out (where the action has none, src's). No loop of its own for the check nor for the
    normalization (one after the passes, on the sum of the product): with them the robot
-   model's batches took 1.09 to 1.13x as long in the machine's fast minutes, 1.02 to 1.07x in
-   its slow ones.
+   model's batches took 1.05 to 1.13x as long (benchmarks/bench_kernel_ab.py, three runs).
    (Writing out past the cache, with streaming stores, made batches slower: the batch's rows
    fit the last-level cache.) */
 INLINE double update(const double *restrict src, uint64_t a, uint64_t z,
@@ -400,17 +243,12 @@ INLINE double update(const double *restrict src, uint64_t a, uint64_t z,
     checking ck = {{splat(0.0), splat(0.0)}, {splat(0.0), splat(0.0)}, {0},
                    floats + (A * Z + a * Z + z) * S};
     double total = 0.0;
-    uint64_t key = 0;
-    /* The passes one by one up to last, the first of them watching the check; from last, the
-       run of xor passes at the end (where there is one) or the last pass. */
-    const uint64_t tail = run_start(rows, first, end, &key);
-    const uint64_t last = tail < end ? tail : end > first ? end - 1 : end;
-    const int watched = first < last && rows[FIELDS * first] != BLOCK_SPARSE;
+    const int watched = end - first >= 2 && rows[FIELDS * first] != BLOCK_SPARSE;
     if (!watched && !check(src, S, &ck, &total))
         return -2.0;
     const double *x = src;
     double *y = work;
-    for (uint64_t p = first; p < last; p++) {
+    for (uint64_t p = first; p + 1 < end; p++) {
         if (p == first && watched) {
             run_pass(y, x, ints, floats, rows + FIELDS * p, S, NULL, 1.0, &ck);
             if (!verdict(&ck, &total))
@@ -421,9 +259,7 @@ INLINE double update(const double *restrict src, uint64_t a, uint64_t z,
         y = y == work ? work + S : work;
     }
     const double scale = normalizable(total) ? 1.0 / total : 1.0;
-    if (tail < end)
-        xor_run(out, x, rows + FIELDS * tail, key, floats, S, column, scale);
-    else if (first < end)
+    if (first < end)
         run_pass(out, x, ints, floats, rows + FIELDS * (end - 1), S, column, scale, NULL);
     else
         for (size_t i = 0; i < S; i += WIDTH)
@@ -480,21 +316,12 @@ KERNEL static void K(rows)(const double *src, const int64_t *actions,
 #undef mix_pass
 #undef block_sparse_pass
 #undef run_pass
-#undef run_start
-#undef is_xor
-#undef has_run
-#undef xor_run
-#undef xor_run_blocks
-#undef xor_step
 #undef checking
 #undef watch
 #undef verdict
 #undef check
 #undef update
 #undef one_belief
-#undef BLOCK
-#undef XOR_RUNS
-#undef RUN_KEY
 #undef K
 #undef CAT
 #undef CAT_
