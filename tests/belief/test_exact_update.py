@@ -331,51 +331,30 @@ def test_the_batch_kernels_refuse_an_index_out_of_range_naming_the_ranges(kernel
             updater.update_batch(bad, actions, observations)
 
 
-def _vector_model() -> POMDP:
-    """96 states whose actions take every kind of pass of the vector kernel: mix passes (factors
-    of 2, 3 and 4 states along strides of 8 and more), xor passes (8 states along strides 1 and
-    2, 2 along 1), block-sparse ones (a factor of 3 along stride 1, of 32 along 3, and a dense
-    transition without factors), and none (the identity)."""
-    rng = np.random.default_rng(21)
+def _kron(rng: np.random.Generator, *sizes: int) -> np.ndarray:
+    """The Kronecker product of random stochastic factors of these sizes, outer first."""
+    out = np.ones((1, 1))
+    for n in sizes:
+        out = np.kron(out, rng.dirichlet(np.full(n, 0.7), size=n))
+    return out
 
-    def f(n: int) -> np.ndarray:
-        return rng.dirichlet(np.full(n, 0.7), size=n)
 
-    def kron(*factors: np.ndarray) -> np.ndarray:
-        out = factors[0]
-        for g in factors[1:]:
-            out = np.kron(out, g)
-        return out
-
-    S, Z = 96, 5
-    sparse = np.zeros((S, S))  # no factors, 3 non-zeros a row
-    for row in sparse:
-        row[rng.choice(S, 3, replace=False)] = rng.dirichlet(np.ones(3))
-    T = (kron(f(2), f(3), f(8), f(2)), kron(f(4), f(3), f(8)), kron(f(32), f(3)), sparse,
-         np.eye(S))
+def _model_of(T: tuple[np.ndarray, ...], Z: int, rng: np.random.Generator, source: str
+              ) -> POMDP:
+    """A model of these transitions, one action each, with random observations of ``Z``."""
+    S = len(T[0])
     O = tuple(rng.dirichlet(np.ones(Z), size=S) for _ in T)
     return POMDP(tuple(f"s{i}" for i in range(S)), tuple(f"a{i}" for i in range(len(T))),
                  tuple(f"z{i}" for i in range(Z)), 0.9, np.full(S, 1.0 / S), T, O,
-                 RewardRules.from_rows([]), source="vector.pomdp")
+                 RewardRules.from_rows([]), source=source)
 
 
-@pytest.mark.parametrize("kernel", KERNELS[:2])
-def test_the_vector_kernel_takes_every_kind_of_pass_as_plain_numpy_eq6(kernel):
-    """Every pass shape of the vector kernels (C and numba), single and batched (parallel and
-    serial), against plain numpy ``b @ T[a] * O[a][:, z]`` normalized, an independent oracle,
-    at rtol 1e-12."""
-    from vigia.belief.kernel import AXIS, SPARSE
-
-    model = _vector_model()
-    updater = BeliefUpdater(model)
-    updater._use_kernel(kernel)
-    assert updater._vector is not None
-    shapes = [[(p.kind, len(p.factor), p.inner) for p in ps] for ps in updater.vector_plans]
-    assert shapes == [[(AXIS, 2, 48), (AXIS, 3, 16), (AXIS, 8, 2), (AXIS, 2, 1)],
-                      [(AXIS, 4, 24), (AXIS, 3, 8), (AXIS, 8, 1)],
-                      [(SPARSE, 96, 1), (SPARSE, 96, 1)], [(SPARSE, 96, 1)], []]
-    rng = np.random.default_rng(22)
-    B = 600  # at least PARALLEL_GROUP: the parallel kernel; its first 40 rows the serial one
+def _assert_updates_as_plain_numpy(updater: BeliefUpdater, rng: np.random.Generator) -> None:
+    """600 random beliefs, actions and observations through ``update_batch`` (at least
+    PARALLEL_GROUP rows: the parallel kernel; its first 40 rows the serial one) and every 15th
+    through ``update``, against plain numpy ``b @ T[a] * O[a][:, z]`` normalized, an independent
+    oracle, at rtol 1e-12."""
+    model, B = updater.model, 600
     beliefs = rng.dirichlet(np.full(model.num_states, 0.4), size=B)
     actions = rng.integers(model.num_actions, size=B)
     observations = rng.integers(model.num_observations, size=B)
@@ -395,6 +374,38 @@ def test_the_vector_kernel_takes_every_kind_of_pass_as_plain_numpy_eq6(kernel):
                                    rtol=1e-12, atol=1e-300)
 
 
+def _vector_model() -> POMDP:
+    """96 states whose actions take every kind of pass of the vector kernel: mix passes (factors
+    of 2, 3 and 4 states along strides of 8 and more), xor passes (8 states along strides 1 and
+    2, 2 along 1), block-sparse ones (a factor of 3 along stride 1, of 32 along 3, and a dense
+    transition without factors), and none (the identity)."""
+    rng = np.random.default_rng(21)
+    S = 96
+    sparse = np.zeros((S, S))  # no factors, 3 non-zeros a row
+    for row in sparse:
+        row[rng.choice(S, 3, replace=False)] = rng.dirichlet(np.ones(3))
+    return _model_of((_kron(rng, 2, 3, 8, 2), _kron(rng, 4, 3, 8), _kron(rng, 32, 3), sparse,
+                      np.eye(S)), 5, rng, "vector.pomdp")
+
+
+@pytest.mark.parametrize("kernel", KERNELS[:2])
+def test_the_vector_kernel_takes_every_kind_of_pass_as_plain_numpy_eq6(kernel):
+    """Every pass shape of the vector kernels (C and numba), single and batched (parallel and
+    serial), against plain numpy ``b @ T[a] * O[a][:, z]`` normalized, an independent oracle,
+    at rtol 1e-12."""
+    from vigia.belief.kernel import AXIS, SPARSE
+
+    model = _vector_model()
+    updater = BeliefUpdater(model)
+    updater._use_kernel(kernel)
+    assert updater._vector is not None
+    shapes = [[(p.kind, len(p.factor), p.inner) for p in ps] for ps in updater.vector_plans]
+    assert shapes == [[(AXIS, 2, 48), (AXIS, 3, 16), (AXIS, 8, 2), (AXIS, 2, 1)],
+                      [(AXIS, 4, 24), (AXIS, 3, 8), (AXIS, 8, 1)],
+                      [(SPARSE, 96, 1), (SPARSE, 96, 1)], [(SPARSE, 96, 1)], []]
+    _assert_updates_as_plain_numpy(updater, np.random.default_rng(22))
+
+
 @pytest.mark.parametrize("kernel", KERNELS[:2])
 def test_actions_of_several_xor_passes_in_a_row_update_as_plain_numpy_eq6(kernel):
     """Two or three xor passes in a row, of several shapes, after a mix pass, after a
@@ -403,24 +414,9 @@ def test_actions_of_several_xor_passes_in_a_row_update_as_plain_numpy_eq6(kernel
     from vigia.belief.kernel import AXIS
 
     rng = np.random.default_rng(25)
-
-    def f(n: int) -> np.ndarray:
-        return rng.dirichlet(np.full(n, 0.7), size=n)
-
-    def kron(*factors: np.ndarray) -> np.ndarray:
-        out = factors[0]
-        for g in factors[1:]:
-            out = np.kron(out, g)
-        return out
-
-    S, Z = 64, 5
-    T = (kron(f(2), f(8), f(2), f(2)), kron(f(4), f(4), f(4)), kron(f(8), f(4), f(2)),
-         kron(f(8), f(2), f(4)), kron(f(8), f(8)), kron(f(16), f(2), f(2)),
-         kron(np.eye(16), f(2), f(2)))
-    O = tuple(rng.dirichlet(np.ones(Z), size=S) for _ in T)
-    model = POMDP(tuple(f"s{i}" for i in range(S)), tuple(f"a{i}" for i in range(len(T))),
-                  tuple(f"z{i}" for i in range(Z)), 0.9, np.full(S, 1.0 / S), T, O,
-                  RewardRules.from_rows([]), source="runs.pomdp")
+    T = (_kron(rng, 2, 8, 2, 2), _kron(rng, 4, 4, 4), _kron(rng, 8, 4, 2), _kron(rng, 8, 2, 4),
+         _kron(rng, 8, 8), _kron(rng, 16, 2, 2), np.kron(np.eye(16), _kron(rng, 2, 2)))
+    model = _model_of(T, 5, rng, "xor.pomdp")
     updater = BeliefUpdater(model)
     updater._use_kernel(kernel)
     shapes = [[(p.kind == AXIS, len(p.factor), p.inner) for p in ps]
@@ -432,19 +428,7 @@ def test_actions_of_several_xor_passes_in_a_row_update_as_plain_numpy_eq6(kernel
                       [(True, 8, 8), (True, 8, 1)],
                       [(False, 64, 1), (True, 2, 2), (True, 2, 1)],  # after a block-sparse pass
                       [(True, 2, 2), (True, 2, 1)]]  # xor passes alone
-    B = 600
-    beliefs = rng.dirichlet(np.full(S, 0.4), size=B)
-    actions = rng.integers(len(T), size=B)
-    observations = rng.integers(Z, size=B)
-    expected = np.array([b @ T[a] * O[a][:, z] for b, a, z in zip(beliefs, actions, observations,
-                                                                   strict=True)])
-    expected /= expected.sum(axis=1, keepdims=True)
-    np.testing.assert_allclose(updater.update_batch(beliefs, actions, observations), expected,
-                               rtol=1e-12, atol=1e-300)
-    for i in range(0, B, 11):
-        np.testing.assert_allclose(updater.update(beliefs[i], int(actions[i]),
-                                                  int(observations[i])), expected[i],
-                                   rtol=1e-12, atol=1e-300)
+    _assert_updates_as_plain_numpy(updater, rng)
 
 
 @pytest.mark.parametrize("kernel", KERNELS)
