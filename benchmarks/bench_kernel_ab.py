@@ -134,16 +134,19 @@ def main() -> None:
             np.testing.assert_allclose(out, updater.update_batch(beliefs, acts, obs), rtol=1e-12,
                                        atol=1e-300, err_msg=f"{tag} kernel, {what}")
     b, a, z = beliefs[0], int(actions[0]), int(observations[0])
-    pairs: dict[str, tuple[Callable[[], object], Callable[[], object]]] = {}
-    for what, (acts, obs) in batches.items():
-        for threads in (1, 2):
-            pairs[f"{what} {threads}"] = tuple(  # type: ignore[assignment]
-                lambda k=kernel, acts=acts, obs=obs, n=threads:
-                k.update_batch(beliefs, acts, obs, ints, floats, out, status, n)
-                for kernel in kernels.values())
-    pairs["single"] = tuple(  # type: ignore[assignment]
-        lambda k=kernel: [k.posterior(b, a, z, ints, floats) for _ in range(200)]
-        for kernel in kernels.values())
+
+    def batch(kernel: ModuleType, acts: np.ndarray, obs: np.ndarray, threads: int
+              ) -> Callable[[], object]:
+        return lambda: kernel.update_batch(beliefs, acts, obs, ints, floats, out, status,
+                                           threads)
+
+    def singles(kernel: ModuleType) -> Callable[[], object]:
+        return lambda: [kernel.posterior(b, a, z, ints, floats) for _ in range(200)]
+
+    pairs = {f"{what} {threads}": (batch(kernels["base"], acts, obs, threads),
+                                   batch(kernels["work"], acts, obs, threads))
+             for what, (acts, obs) in batches.items() for threads in (1, 2)}
+    pairs["single"] = (singles(kernels["base"]), singles(kernels["work"]))
     load_before = os.getloadavg()[0]
     times = turns(pairs, args.repeat)
     load_after = os.getloadavg()[0]
