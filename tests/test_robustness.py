@@ -128,6 +128,10 @@ def test_traces_missing_deep_schemaless_and_nan(tmp_path):
         ("[" * 100_000, r"t.jsonl:2:1: found nesting too deep for the parser"),
         ('{"index": 1}', r"t.jsonl:2:1: found a record of kind None, expected an object with "
                          r"\"kind\" one of run, step, end"),
+        # found by the bounded fuzz run: a kind that is an object was looked up in the schema
+        ('{"kind": {"tick": 0.1}}', r"t.jsonl:2:1: found a record of kind 'dict', expected an "
+                                    r"object with \"kind\" one of run, step, end"),
+        ('{"kind": ["step"]}', r"t.jsonl:2:1: found a record of kind 'list'"),
         ('{"kind": "end", "reason": "x", "t_end": NaN}', r"t.jsonl:2:1: found NaN"),
         ('{"kind": "end", "reason": "x", "t_end": "5"}', r"t.jsonl:2:1: found t_end: '5', "
                                                          r"expected an end record with 't_end' "

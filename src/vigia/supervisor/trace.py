@@ -168,9 +168,12 @@ def read_trace(path: str | Path) -> list[dict[str, object]]:
 
 
 def _checked_record(record: object, source: str, line: int) -> dict[str, object]:
-    if not isinstance(record, dict) or record.get("kind") not in SCHEMA:
-        kind = record.get("kind") if isinstance(record, dict) else type(record).__name__
-        raise ParseError(source, line, 1, f"a record of kind {kind!r}",
+    kind = record.get("kind") if isinstance(record, dict) else type(record).__name__
+    if not isinstance(record, dict) or not isinstance(kind, str) or kind not in SCHEMA:
+        # A kind that is no string (an object, a list) is named by its type: its text may be
+        # the rest of a damaged line.
+        named = kind if isinstance(kind, str | None) else type(kind).__name__
+        raise ParseError(source, line, 1, f"a record of kind {named!r}",
                          f"an object with \"kind\" one of {', '.join(SCHEMA)}")
     for key, (types, required) in SCHEMA[str(record["kind"])].items():
         if key not in record and not required:
