@@ -431,6 +431,20 @@ def test_actions_of_several_xor_passes_in_a_row_update_as_plain_numpy_eq6(kernel
     _assert_updates_as_plain_numpy(updater, rng)
 
 
+@pytest.mark.parametrize("kernel", KERNELS[:2])
+def test_a_model_of_24_states_updates_as_plain_numpy_eq6(kernel):
+    """24 states, a multiple of 8 but not of 16 (two AVX-512 registers): the C kernel's check
+    in a loop of its own (an action of one pass, the identity) read past the belief there on
+    AVX-512 (into the next row of a batch: found building its 8-double code for AVX2)."""
+    rng = np.random.default_rng(27)
+    model = _model_of((_kron(rng, 3, 8), np.kron(np.eye(3), _kron(rng, 8)), np.eye(24)), 4, rng,
+                      "24.pomdp")
+    updater = BeliefUpdater(model)
+    updater._use_kernel(kernel)
+    assert [len(ps) for ps in updater.vector_plans] == [2, 1, 0]
+    _assert_updates_as_plain_numpy(updater, rng)
+
+
 @pytest.mark.parametrize("kernel", KERNELS)
 def test_an_observation_too_unlikely_for_the_kernels_takes_the_careful_way(kernel):
     """An observation of probability 1e-310 (below MIN_NORMALIZER: the reciprocal the kernels

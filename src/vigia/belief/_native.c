@@ -23,8 +23,9 @@
    others as the numba kernel's: the observation's probability (not above MIN_NORMALIZER, or
    not finite: the update failed, status 1, and out holds the unnormalized product), -2.0
    (status 2) for a belief that is no distribution (or, for update_one, no contiguous float64
-   vector of S numbers) and -4.0 (status 4) for an action or observation out of range. Tables and outputs of the wrong type,
-   shape or layout raise TypeError or ValueError naming the argument. */
+   vector of S numbers) and -4.0 (status 4) for an action or observation out of range. Tables
+   and outputs of the wrong type, shape or layout raise TypeError or ValueError naming the
+   argument. */
 
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>

@@ -199,7 +199,8 @@ INLINE void run_pass(double *restrict dst, const double *restrict src,
     const uint64_t key = row[0], a = row[1];
     const double *table = floats + row[2];
     switch (key) {
-#define XOR(k, inner) case 16 * k + inner: xor_pass(dst, src, table, S, k, inner, column, scale, ck); break;
+#define XOR(k, inner)                                                                       \
+    case 16 * k + inner: xor_pass(dst, src, table, S, k, inner, column, scale, ck); break;
     XOR_SHAPES(XOR)
 #undef XOR
 #define MIX(k) case 16 * k + LANES: mix_pass(dst, src, table, S, k, a, column, scale, ck); break;
@@ -215,10 +216,10 @@ INLINE void run_pass(double *restrict dst, const double *restrict src,
    before it). */
 INLINE int check(const double *restrict src, size_t S, checking *ck, double *total)
 {
-    for (size_t i = 0; i < S; i += 2 * WIDTH) {
-        watch(ck, load(src + i), i, 0);
-        watch(ck, load(src + i + WIDTH), i + WIDTH, 1);
-    }
+    /* Register by register (S is a multiple of 8, not of 2 WIDTH on AVX-512), the two running
+       sums in turn. */
+    for (size_t i = 0; i < S; i += WIDTH)
+        watch(ck, load(src + i), i, (int)(i / WIDTH) & 1);
     return verdict(ck, total);
 }
 
@@ -227,9 +228,10 @@ INLINE int check(const double *restrict src, size_t S, checking *ck, double *tot
    as the first pass reads src where a later pass follows, else in a loop before), then the
    action's passes, the last one with its coefficients divided by that probability where it is
    normalizable (else out is the unnormalized product) and its output multiplied by the
-   observation's column into out (where the action has none, src's). No loop of its own for the check nor for the
-   normalization (one after the passes, on the sum of the product): with them the robot
-   model's batches took 1.05 to 1.13x as long (benchmarks/bench_kernel_ab.py, three runs).
+   observation's column into out (where the action has none, src's). No loop of its own for
+   the check nor for the normalization (one after the passes, on the sum of the product): with
+   them the robot model's batches took 1.05 to 1.13x as long (benchmarks/bench_kernel_ab.py,
+   three runs).
    (Writing out past the cache, with streaming stores, made batches slower: the batch's rows
    fit the last-level cache.) */
 INLINE double update(const double *restrict src, uint64_t a, uint64_t z,
