@@ -445,8 +445,9 @@ def test_a_model_of_24_states_updates_as_plain_numpy_eq6(kernel):
     _assert_updates_as_plain_numpy(updater, rng)
 
 
+@pytest.mark.parametrize("storage", ["dense", "sparse"])
 @pytest.mark.parametrize("kernel", KERNELS)
-def test_an_observation_too_unlikely_for_the_kernels_takes_the_careful_way(kernel):
+def test_an_observation_too_unlikely_for_the_kernels_takes_the_careful_way(kernel, storage):
     """An observation of probability 1e-310 (below MIN_NORMALIZER: the reciprocal the kernels
     multiply by overflows, and the posterior came out infinite on every kernel) is updated by
     plain numpy dividing, single and batched, as numpy's eq. 6; one of probability 0 is still
@@ -460,7 +461,7 @@ def test_an_observation_too_unlikely_for_the_kernels_takes_the_careful_way(kerne
     O[:, 2] = 1.0 - O[:, 0]  # z1 impossible from every state
     model = POMDP(tuple(f"s{i}" for i in range(S)), ("a",), ("z0", "z1", "z2"), 0.9,
                   np.full(S, 1.0 / S), (T,), (O,), RewardRules.from_rows([]),
-                  source="tiny.pomdp")
+                  source="tiny.pomdp").with_storage(storage)
     updater = BeliefUpdater(model)
     updater._use_kernel(kernel)
     beliefs = rng.dirichlet(np.ones(S), size=5)
